@@ -1,0 +1,147 @@
+"""Collision shapes: a convex decomposition per link.
+
+Simulators collide convex pieces. A link's convex hull is fast but fills
+openings (a cabinet body's hull is a solid box, so its doors and drawers could
+never close into it); CoACD (Wei et al., SIGGRAPH 2022) splits a mesh into
+near-convex pieces that keep the openings. Its cost is bounded by
+:class:`CollisionConfig` (number of pieces, search effort, vertices per
+piece). When coacd is not installed or fails on a mesh, the convex hull is
+used and the reason logged.
+
+Results are cached in memory by mesh content and settings, so a link
+exported to USD, URDF and MJCF is decomposed once. :func:`with_collision`
+stores the pieces on the links; :func:`~assetio.placement.scale_object` then
+scales them with the link (a scaled convex piece stays convex).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import logging
+from collections import OrderedDict
+from dataclasses import dataclass, replace
+
+import numpy as np
+import trimesh
+
+from .model import ArticulatedObject, Link
+
+__all__ = ["CollisionConfig", "collision_pieces", "convex_hull", "decompose", "with_collision"]
+
+log = logging.getLogger(__name__)
+
+_CACHE_SIZE = 512
+_cache: OrderedDict[str, tuple[trimesh.Trimesh, ...]] = OrderedDict()
+
+
+@dataclass(frozen=True)
+class CollisionConfig:
+    """How collision shapes are made.
+
+    Attributes:
+        method: ``"coacd"`` (convex decomposition, hull on failure) or
+            ``"hull"`` (one convex hull per link).
+        threshold: CoACD concavity threshold; smaller is finer and slower.
+        max_pieces: upper bound on convex pieces per link.
+        resolution: CoACD sampling resolution.
+        mcts_iterations: CoACD tree-search iterations (its main cost).
+        max_piece_vertices: vertices kept per convex piece.
+        seed: CoACD's random seed (decompositions are deterministic with it).
+    """
+
+    method: str = "coacd"
+    threshold: float = 0.08
+    max_pieces: int = 16
+    resolution: int = 1000
+    mcts_iterations: int = 60
+    max_piece_vertices: int = 64
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        if self.method not in ("coacd", "hull"):
+            raise ValueError(f"collision method must be 'coacd' or 'hull', got {self.method!r}")
+
+
+def convex_hull(mesh: trimesh.Trimesh) -> trimesh.Trimesh:
+    """The convex hull of ``mesh``; a flat mesh gets a 1 mm thick box instead."""
+    try:
+        hull = mesh.convex_hull
+        if hull.volume > 1e-12:
+            return hull
+    except Exception as e:  # qhull fails on flat or tiny point sets
+        log.debug("convex hull failed (%s); using a thin box", e)
+    lo, hi = mesh.bounds
+    extents = np.maximum(hi - lo, 1e-3)
+    return trimesh.creation.box(extents=extents, transform=trimesh.transformations.translation_matrix((lo + hi) / 2))
+
+
+def _key(mesh: trimesh.Trimesh, config: CollisionConfig) -> str:
+    h = hashlib.blake2b(digest_size=16)
+    h.update(np.ascontiguousarray(mesh.vertices, dtype=np.float64).tobytes())
+    h.update(np.ascontiguousarray(mesh.faces, dtype=np.int64).tobytes())
+    h.update(repr(config).encode())
+    return h.hexdigest()
+
+
+def decompose(mesh: trimesh.Trimesh, config: CollisionConfig | None = None) -> tuple[trimesh.Trimesh, ...]:
+    """Convex pieces covering ``mesh`` (same frame), cached by content and settings."""
+    config = config or CollisionConfig()
+    key = _key(mesh, config)
+    if key in _cache:
+        _cache.move_to_end(key)
+        return _cache[key]
+    pieces = _decompose(mesh, config)
+    _cache[key] = pieces
+    while len(_cache) > _CACHE_SIZE:
+        _cache.popitem(last=False)
+    return pieces
+
+
+def _decompose(mesh: trimesh.Trimesh, config: CollisionConfig) -> tuple[trimesh.Trimesh, ...]:
+    if config.method == "hull" or mesh.is_convex:
+        return (convex_hull(mesh),)
+    try:
+        import coacd
+    except ImportError:
+        log.warning("coacd is not installed (pip install 'scenekit[collision]'): using convex hulls")
+        return (convex_hull(mesh),)
+    try:
+        coacd.set_log_level("error")
+        parts = coacd.run_coacd(
+            coacd.Mesh(np.asarray(mesh.vertices, dtype=np.float64), np.asarray(mesh.faces, dtype=np.int32)),
+            threshold=config.threshold,
+            max_convex_hull=config.max_pieces,
+            resolution=config.resolution,
+            mcts_iterations=config.mcts_iterations,
+            max_ch_vertex=config.max_piece_vertices,
+            decimate=True,
+            seed=config.seed,
+        )
+        pieces = tuple(
+            convex_hull(trimesh.Trimesh(np.asarray(v), np.asarray(f), process=True)) for v, f in parts
+        )
+    except Exception as e:  # coacd raises RuntimeError on degenerate input
+        log.warning("coacd failed (%s): using the convex hull", e)
+        return (convex_hull(mesh),)
+    if not pieces:
+        log.warning("coacd returned no pieces: using the convex hull")
+        return (convex_hull(mesh),)
+    return pieces
+
+
+def collision_pieces(link: Link) -> tuple[trimesh.Trimesh, ...]:
+    """The link's collision pieces: stored ones, else its visual mesh's hull."""
+    if link.collision is not None:
+        return link.collision
+    if link.mesh is None:
+        return ()
+    return (convex_hull(link.mesh),)
+
+
+def with_collision(obj: ArticulatedObject, config: CollisionConfig | None = None) -> ArticulatedObject:
+    """``obj`` with every link's collision pieces computed (see :func:`decompose`)."""
+    links = tuple(
+        link if link.mesh is None else replace(link, collision=decompose(link.mesh, config))
+        for link in obj.links
+    )
+    return replace(obj, links=links)

@@ -1,0 +1,306 @@
+"""Write placed articulated objects as one UsdPhysics stage.
+
+Layout (see DESIGN.md, "The USD stage")::
+
+    /World                      defaultPrim
+    /World/PhysicsScene         gravity -Z 9.81
+    /World/Ground               plane collider (optional)
+    /World/Objects/<id>         Xform: translate + orient; ArticulationRootAPI
+        <link>                  Xform: RigidBodyAPI, MassAPI (mass, CoM, inertia)
+            visual              Mesh with display colour
+            collision_<k>       Mesh, CollisionAPI + MeshCollisionAPI convexHull, guide
+        joints/<name>           Revolute/Prismatic/FixedJoint, body0 = parent
+        joints/root             FixedJoint world -> root link (fixed-base objects)
+
+Links are siblings, each placed at its rest pose relative to the object Xform.
+UsdPhysics joints turn or slide along one axis of their joint frame; we use
+X and rotate both local frames so that X is the joint's axis, so the frames
+coincide at q = 0. Revolute limits, drive gains and joint state are written in
+degrees (UsdPhysics' convention); everything else in metres and kilograms.
+Names that are not valid prim names are made so, and the original name is
+kept in ``scenekit:name``.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import re
+import tempfile
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from pxr import Gf, Sdf, Usd, UsdGeom, UsdPhysics, UsdSemantics, Vt
+
+from .collision import collision_pieces
+from .errors import FormatError
+from .kinematics import forward_kinematics
+from .model import ArticulatedObject, Joint, JointType, Link
+from .placement import Placed
+from .transforms import quat_wxyz, rotation_to
+
+__all__ = ["UsdOptions", "prim_names", "write_usd"]
+
+_RESERVED = {"joints", "visual"}
+
+LABEL_COLORS = {
+    "body": (0.72, 0.66, 0.58),
+    "base": (0.72, 0.66, 0.58),
+    "door": (0.35, 0.55, 0.80),
+    "drawer": (0.85, 0.55, 0.30),
+    "lid": (0.45, 0.75, 0.45),
+    "handle": (0.25, 0.25, 0.25),
+    "knob": (0.80, 0.25, 0.25),
+    "button": (0.80, 0.25, 0.25),
+}
+_PALETTE = [(0.55, 0.45, 0.75), (0.30, 0.70, 0.70), (0.85, 0.75, 0.30), (0.70, 0.40, 0.55)]
+
+
+@dataclass(frozen=True)
+class UsdOptions:
+    """Choices for :func:`write_usd`.
+
+    Attributes:
+        ground: add a static ground plane at z = 0.
+        angular_damping: joint drive damping, N m s / rad (written per degree).
+        linear_damping: joint drive damping, N s / m.
+        gravity: m/s^2 along -Z.
+    """
+
+    ground: bool = True
+    angular_damping: float = 0.5
+    linear_damping: float = 5.0
+    gravity: float = 9.81
+
+
+def prim_names(names: Iterable[str], reserved: Iterable[str] = ()) -> dict[str, str]:
+    """Map each name to a unique valid USD prim name (identifier)."""
+    taken = set(reserved)
+    out: dict[str, str] = {}
+    for name in names:
+        base = re.sub(r"[^A-Za-z0-9_]", "_", name) or "_"
+        if not (base[0].isalpha() or base[0] == "_"):
+            base = "_" + base
+        candidate, k = base, 1
+        while candidate in taken:
+            candidate, k = f"{base}_{k}", k + 1
+        taken.add(candidate)
+        out[name] = candidate
+    return out
+
+
+def _set_pose(xform: UsdGeom.Xformable, T: np.ndarray) -> None:
+    xform.ClearXformOpOrder()
+    xform.AddTranslateOp(UsdGeom.XformOp.PrecisionDouble).Set(Gf.Vec3d(*map(float, T[:3, 3])))
+    w, x, y, z = quat_wxyz(T[:3, :3])
+    xform.AddOrientOp(UsdGeom.XformOp.PrecisionDouble).Set(Gf.Quatd(w, x, y, z))
+
+
+def _quatf(R: np.ndarray) -> Gf.Quatf:
+    w, x, y, z = quat_wxyz(R)
+    return Gf.Quatf(float(w), float(x), float(y), float(z))
+
+
+def _vec3f(v) -> Gf.Vec3f:
+    return Gf.Vec3f(*(float(c) for c in v))
+
+
+def _author_mesh(stage: Usd.Stage, path: Sdf.Path, mesh) -> UsdGeom.Mesh:
+    prim = UsdGeom.Mesh.Define(stage, path)
+    prim.CreatePointsAttr(Vt.Vec3fArray.FromNumpy(np.asarray(mesh.vertices, dtype=np.float32)))
+    prim.CreateFaceVertexCountsAttr(Vt.IntArray.FromNumpy(np.full(len(mesh.faces), 3, dtype=np.int32)))
+    prim.CreateFaceVertexIndicesAttr(Vt.IntArray.FromNumpy(np.asarray(mesh.faces, dtype=np.int32).ravel()))
+    prim.CreateSubdivisionSchemeAttr(UsdGeom.Tokens.none)
+    lo, hi = mesh.bounds
+    prim.CreateExtentAttr(Vt.Vec3fArray([_vec3f(lo), _vec3f(hi)]))
+    return prim
+
+
+def _color(link: Link, index: int) -> tuple[float, float, float]:
+    if link.color is not None:
+        return link.color
+    if link.label in LABEL_COLORS:
+        return LABEL_COLORS[link.label]
+    return _PALETTE[index % len(_PALETTE)]
+
+
+def _author_link(stage: Usd.Stage, path: Sdf.Path, link: Link, pose: np.ndarray, index: int) -> None:
+    xform = UsdGeom.Xform.Define(stage, path)
+    _set_pose(xform, pose)
+    prim = xform.GetPrim()
+    prim.CreateAttribute("scenekit:name", Sdf.ValueTypeNames.String).Set(link.name)
+    if link.label:
+        labels = UsdSemantics.LabelsAPI.Apply(prim, "class")
+        labels.CreateLabelsAttr([link.label])
+    UsdPhysics.RigidBodyAPI.Apply(prim)
+    inertial = link.mass_properties
+    mass_api = UsdPhysics.MassAPI.Apply(prim)
+    mass_api.CreateMassAttr(inertial.mass)
+    mass_api.CreateCenterOfMassAttr(_vec3f(inertial.com))
+    moments, axes = np.linalg.eigh(inertial.inertia)
+    if np.linalg.det(axes) < 0:
+        axes[:, 0] = -axes[:, 0]
+    mass_api.CreateDiagonalInertiaAttr(_vec3f(np.maximum(moments, 1e-12)))
+    mass_api.CreatePrincipalAxesAttr(_quatf(axes))
+    if link.mesh is not None:
+        visual = _author_mesh(stage, path.AppendChild("visual"), link.mesh)
+        visual.CreateDisplayColorAttr([_vec3f(_color(link, index))])
+    for k, piece in enumerate(collision_pieces(link)):
+        col = _author_mesh(stage, path.AppendChild(f"collision_{k}"), piece)
+        col.CreatePurposeAttr(UsdGeom.Tokens.guide)
+        UsdPhysics.CollisionAPI.Apply(col.GetPrim())
+        UsdPhysics.MeshCollisionAPI.Apply(col.GetPrim()).CreateApproximationAttr(
+            UsdPhysics.Tokens.convexHull
+        )
+
+
+def _author_joint(
+    stage: Usd.Stage,
+    path: Sdf.Path,
+    joint: Joint,
+    body0: Sdf.Path,
+    body1: Sdf.Path,
+    options: UsdOptions,
+) -> None:
+    kind = joint.type
+    if kind is JointType.FIXED:
+        prim = UsdPhysics.FixedJoint.Define(stage, path)
+        align = np.eye(3)
+    else:
+        prim = (
+            UsdPhysics.PrismaticJoint.Define(stage, path)
+            if kind is JointType.PRISMATIC
+            else UsdPhysics.RevoluteJoint.Define(stage, path)
+        )
+        prim.CreateAxisAttr(UsdPhysics.Tokens.x)
+        align = rotation_to(joint.axis)  # joint frame -> frame whose X is the axis
+    prim.CreateBody0Rel().SetTargets([body0])
+    prim.CreateBody1Rel().SetTargets([body1])
+    prim.CreateLocalPos0Attr(_vec3f(joint.origin[:3, 3]))
+    prim.CreateLocalRot0Attr(_quatf(joint.origin[:3, :3] @ align))
+    prim.CreateLocalPos1Attr(Gf.Vec3f(0.0, 0.0, 0.0))
+    prim.CreateLocalRot1Attr(_quatf(align))
+    usd_prim = prim.GetPrim()
+    usd_prim.CreateAttribute("scenekit:name", Sdf.ValueTypeNames.String).Set(joint.name)
+    if kind is JointType.FIXED:
+        return
+    if joint.limits is not None:
+        lo, hi = joint.limits
+        if kind.angular:
+            lo, hi = math.degrees(lo), math.degrees(hi)
+        prim.CreateLowerLimitAttr(float(lo))
+        prim.CreateUpperLimitAttr(float(hi))
+    dof = "angular" if kind.angular else "linear"
+    damping = (
+        options.angular_damping * math.pi / 180.0 if kind.angular else options.linear_damping
+    )
+    drive = UsdPhysics.DriveAPI.Apply(usd_prim, dof)
+    drive.CreateTypeAttr(UsdPhysics.Tokens.force)
+    drive.CreateStiffnessAttr(0.0)
+    drive.CreateDampingAttr(float(damping))
+    drive.CreateTargetPositionAttr(0.0)
+    drive.CreateTargetVelocityAttr(0.0)
+    # PhysicsJointStateAPI belongs to PhysxSchema, which usd-core lacks: apply it by name.
+    usd_prim.AddAppliedSchema(f"PhysicsJointStateAPI:{dof}")
+    usd_prim.CreateAttribute(f"state:{dof}:physics:position", Sdf.ValueTypeNames.Float).Set(0.0)
+    usd_prim.CreateAttribute(f"state:{dof}:physics:velocity", Sdf.ValueTypeNames.Float).Set(0.0)
+
+
+def _author_object(stage: Usd.Stage, root: Sdf.Path, placed: Placed, options: UsdOptions) -> None:
+    obj: ArticulatedObject = placed.object
+    path = root.AppendChild(placed.id)
+    xform = UsdGeom.Xform.Define(stage, path)
+    _set_pose(xform, placed.transform)
+    prim = xform.GetPrim()
+    prim.CreateAttribute("scenekit:name", Sdf.ValueTypeNames.String).Set(obj.name)
+    if obj.category:
+        prim.CreateAttribute("scenekit:category", Sdf.ValueTypeNames.String).Set(obj.category)
+    if obj.is_articulated:
+        UsdPhysics.ArticulationRootAPI.Apply(prim)
+
+    link_names = prim_names([link.name for link in obj.links], reserved=_RESERVED)
+    rest = forward_kinematics(obj)
+    for index, link in enumerate(obj.links):
+        _author_link(stage, path.AppendChild(link_names[link.name]), link, rest[link.name], index)
+
+    joints_path = path.AppendChild("joints")
+    UsdGeom.Scope.Define(stage, joints_path)
+    joint_names = prim_names([joint.name for joint in obj.joints], reserved={"root"})
+    for joint in obj.ordered_joints:
+        _author_joint(
+            stage,
+            joints_path.AppendChild(joint_names[joint.name]),
+            joint,
+            path.AppendChild(link_names[joint.parent]),
+            path.AppendChild(link_names[joint.child]),
+            options,
+        )
+    if placed.fixed_base:
+        fixed = UsdPhysics.FixedJoint.Define(stage, joints_path.AppendChild("root"))
+        fixed.CreateBody1Rel().SetTargets([path.AppendChild(link_names[obj.root.name])])
+        T = placed.transform
+        fixed.CreateLocalPos0Attr(_vec3f(T[:3, 3]))
+        fixed.CreateLocalRot0Attr(_quatf(T[:3, :3]))
+        fixed.CreateLocalPos1Attr(Gf.Vec3f(0.0, 0.0, 0.0))
+        fixed.CreateLocalRot1Attr(Gf.Quatf(1.0))
+
+
+def build_stage(placed: Sequence[Placed], options: UsdOptions | None = None) -> Usd.Stage:
+    """An in-memory stage holding every placed object (see the module doc)."""
+    options = options or UsdOptions()
+    ids = [p.id for p in placed]
+    dupes = sorted({i for i in ids if ids.count(i) > 1})
+    if dupes:
+        raise FormatError(f"write_usd: duplicate object ids {dupes}")
+    stage = Usd.Stage.CreateInMemory()
+    UsdGeom.SetStageUpAxis(stage, UsdGeom.Tokens.z)
+    UsdGeom.SetStageMetersPerUnit(stage, 1.0)
+    UsdPhysics.SetStageKilogramsPerUnit(stage, 1.0)
+    world = UsdGeom.Xform.Define(stage, "/World")
+    stage.SetDefaultPrim(world.GetPrim())
+    scene = UsdPhysics.Scene.Define(stage, "/World/PhysicsScene")
+    scene.CreateGravityDirectionAttr(Gf.Vec3f(0.0, 0.0, -1.0))
+    scene.CreateGravityMagnitudeAttr(options.gravity)
+    if options.ground:
+        ground = UsdGeom.Plane.Define(stage, "/World/Ground")
+        ground.CreateAxisAttr("Z")
+        ground.CreateWidthAttr(20.0)
+        ground.CreateLengthAttr(20.0)
+        ground.CreatePurposeAttr(UsdGeom.Tokens.guide)
+        UsdPhysics.CollisionAPI.Apply(ground.GetPrim())
+    objects = Sdf.Path("/World/Objects")
+    UsdGeom.Scope.Define(stage, objects)
+    for p in placed:
+        _author_object(stage, objects, p, options)
+    return stage
+
+
+def write_usd(
+    path: str | os.PathLike,
+    objects: Placed | ArticulatedObject | Sequence[Placed | ArticulatedObject],
+    options: UsdOptions | None = None,
+) -> Path:
+    """Write ``objects`` as one USD stage at ``path`` (.usda or .usd/.usdc).
+
+    A bare :class:`ArticulatedObject` is placed at the origin with a fixed base.
+    The file appears whole or not at all: it is written beside its
+    destination and renamed into place.
+    """
+    if isinstance(objects, (Placed, ArticulatedObject)):
+        objects = [objects]
+    placed = [o if isinstance(o, Placed) else Placed(o.name, o, np.eye(4)) for o in objects]
+    path = Path(path)
+    stage = build_stage(placed, options)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=path.suffix, dir=path.parent)
+    os.close(fd)
+    try:
+        if not stage.GetRootLayer().Export(tmp):
+            raise FormatError(f"{path}: USD export failed")
+        os.replace(tmp, path)
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+    return path
