@@ -72,7 +72,9 @@ def convex_hull(mesh: trimesh.Trimesh) -> trimesh.Trimesh:
         log.debug("convex hull failed (%s); using a thin box", e)
     lo, hi = mesh.bounds
     extents = np.maximum(hi - lo, 1e-3)
-    return trimesh.creation.box(extents=extents, transform=trimesh.transformations.translation_matrix((lo + hi) / 2))
+    return trimesh.creation.box(
+        extents=extents, transform=trimesh.transformations.translation_matrix((lo + hi) / 2)
+    )
 
 
 def _key(mesh: trimesh.Trimesh, config: CollisionConfig) -> str:
@@ -83,7 +85,9 @@ def _key(mesh: trimesh.Trimesh, config: CollisionConfig) -> str:
     return h.hexdigest()
 
 
-def decompose(mesh: trimesh.Trimesh, config: CollisionConfig | None = None) -> tuple[trimesh.Trimesh, ...]:
+def decompose(
+    mesh: trimesh.Trimesh, config: CollisionConfig | None = None
+) -> tuple[trimesh.Trimesh, ...]:
     """Convex pieces covering ``mesh`` (same frame), cached by content and settings."""
     config = config or CollisionConfig()
     key = _key(mesh, config)
@@ -103,12 +107,16 @@ def _decompose(mesh: trimesh.Trimesh, config: CollisionConfig) -> tuple[trimesh.
     try:
         import coacd
     except ImportError:
-        log.warning("coacd is not installed (pip install 'scenekit[collision]'): using convex hulls")
+        log.warning(
+            "coacd is not installed (pip install 'scenekit[collision]'): using convex hulls"
+        )
         return (convex_hull(mesh),)
     try:
         coacd.set_log_level("error")
         parts = coacd.run_coacd(
-            coacd.Mesh(np.asarray(mesh.vertices, dtype=np.float64), np.asarray(mesh.faces, dtype=np.int32)),
+            coacd.Mesh(
+                np.asarray(mesh.vertices, dtype=np.float64), np.asarray(mesh.faces, dtype=np.int32)
+            ),
             threshold=config.threshold,
             max_convex_hull=config.max_pieces,
             resolution=config.resolution,
@@ -118,7 +126,8 @@ def _decompose(mesh: trimesh.Trimesh, config: CollisionConfig) -> tuple[trimesh.
             seed=config.seed,
         )
         pieces = tuple(
-            convex_hull(trimesh.Trimesh(np.asarray(v), np.asarray(f), process=True)) for v, f in parts
+            convex_hull(trimesh.Trimesh(np.asarray(v), np.asarray(f), process=True))
+            for v, f in parts
         )
     except Exception as e:  # coacd raises RuntimeError on degenerate input
         log.warning("coacd failed (%s): using the convex hull", e)
@@ -138,7 +147,9 @@ def collision_pieces(link: Link) -> tuple[trimesh.Trimesh, ...]:
     return (convex_hull(link.mesh),)
 
 
-def with_collision(obj: ArticulatedObject, config: CollisionConfig | None = None) -> ArticulatedObject:
+def with_collision(
+    obj: ArticulatedObject, config: CollisionConfig | None = None
+) -> ArticulatedObject:
     """``obj`` with every link's collision pieces computed (see :func:`decompose`)."""
     links = tuple(
         link if link.mesh is None else replace(link, collision=decompose(link.mesh, config))

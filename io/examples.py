@@ -23,7 +23,9 @@ def _union(*boxes) -> trimesh.Trimesh:
     return trimesh.util.concatenate(boxes)
 
 
-def _open_box(width, depth, height, wall, centre=(0.0, 0.0, 0.0), open_side="-y") -> trimesh.Trimesh:
+def _open_box(
+    width, depth, height, wall, centre=(0.0, 0.0, 0.0), open_side="-y"
+) -> trimesh.Trimesh:
     """Five panels of a box with one open side, abutting, so the result is watertight."""
     cx, cy, cz = centre
     w, d, h, t = width, depth, height, wall
@@ -85,8 +87,12 @@ def cabinet(width=0.8, depth=0.5, height=1.0, name="cabinet") -> ArticulatedObje
         )
 
     drawer_h = shelf_z / 2 - t - 2 * gap
-    for k, zc in enumerate((t + (shelf_z / 2 - t) / 2, shelf_z / 2 + t / 2 + (shelf_z / 2 - t) / 2)):
-        box = _open_box(width - 2 * t - 2 * gap, depth - 2 * t, drawer_h - 0.01, 0.012, open_side="+z")
+    for k, zc in enumerate(
+        (t + (shelf_z / 2 - t) / 2, shelf_z / 2 + t / 2 + (shelf_z / 2 - t) / 2)
+    ):
+        box = _open_box(
+            width - 2 * t - 2 * gap, depth - 2 * t, drawer_h - 0.01, 0.012, open_side="+z"
+        )
         front = _box((width - 2 * gap, t, drawer_h), (0.0, -(depth - 2 * t) / 2 - t / 2, 0.005))
         pull = _box((0.16, 0.025, 0.02), (0.0, -(depth - 2 * t) / 2 - t - 0.0125, 0.005))
         links.append(Link(f"drawer_{k}", _union(box, front, pull), label="drawer"))
@@ -115,8 +121,15 @@ def laptop(width=0.34, depth=0.24, name="laptop") -> ArticulatedObject:
     hinge = make_transform(translation=(0.0, depth / 2, t))
     return ArticulatedObject(
         name,
-        (Link("base", base, label="base", density=1200.0), Link("lid", lid, label="lid", density=1200.0)),
-        (Joint("lid_hinge", JointType.REVOLUTE, "base", "lid", hinge, (-1.0, 0.0, 0.0), (0.0, 2.1)),),
+        (
+            Link("base", base, label="base", density=1200.0),
+            Link("lid", lid, label="lid", density=1200.0),
+        ),
+        (
+            Joint(
+                "lid_hinge", JointType.REVOLUTE, "base", "lid", hinge, (-1.0, 0.0, 0.0), (0.0, 2.1)
+            ),
+        ),
         category="Laptop",
     )
 
@@ -144,8 +157,24 @@ def door_with_handle(width=0.9, height=2.0, name="door") -> ArticulatedObject:
             Link("handle", lever, label="handle", density=7800.0),
         ),
         (
-            Joint("leaf_hinge", JointType.REVOLUTE, "frame", "leaf", hinge, (0.0, 0.0, -1.0), (0.0, 1.7)),
-            Joint("handle_turn", JointType.REVOLUTE, "leaf", "handle", handle_at, (0.0, 1.0, 0.0), (0.0, 0.8)),
+            Joint(
+                "leaf_hinge",
+                JointType.REVOLUTE,
+                "frame",
+                "leaf",
+                hinge,
+                (0.0, 0.0, -1.0),
+                (0.0, 1.7),
+            ),
+            Joint(
+                "handle_turn",
+                JointType.REVOLUTE,
+                "leaf",
+                "handle",
+                handle_at,
+                (0.0, 1.0, 0.0),
+                (0.0, 0.8),
+            ),
         ),
         category="Door",
     )

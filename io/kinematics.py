@@ -48,7 +48,9 @@ def _positions(obj: ArticulatedObject, q: Configuration | None) -> dict[str, flo
     return q
 
 
-def forward_kinematics(obj: ArticulatedObject, q: Configuration | None = None) -> dict[str, np.ndarray]:
+def forward_kinematics(
+    obj: ArticulatedObject, q: Configuration | None = None
+) -> dict[str, np.ndarray]:
     """Pose (4, 4) of every link frame in the object frame at configuration ``q``."""
     q = _positions(obj, q)
     poses = {obj.root.name: np.eye(4)}
@@ -69,7 +71,9 @@ def joint_axes(obj: ArticulatedObject, q: Configuration | None = None) -> dict[s
     return out
 
 
-def link_meshes(obj: ArticulatedObject, q: Configuration | None = None) -> dict[str, trimesh.Trimesh]:
+def link_meshes(
+    obj: ArticulatedObject, q: Configuration | None = None
+) -> dict[str, trimesh.Trimesh]:
     """Each link's visual mesh placed in the object frame at ``q`` (mesh-less links left out)."""
     poses = forward_kinematics(obj, q)
     return {

@@ -56,7 +56,7 @@ _MIN_THICKNESS = 1e-3
 _REST_TOL = 1e-9
 
 
-class JointType(str, enum.Enum):
+class JointType(enum.StrEnum):
     """How a child link may move relative to its parent."""
 
     FIXED = "fixed"

@@ -36,7 +36,9 @@ def _scale_inertial(inertial: Inertial, A: np.ndarray) -> Inertial:
     second = 0.5 * np.trace(inertial.inertia) * np.eye(3) - inertial.inertia  # sum m x x^T
     second = det * A @ second @ A.T
     inertia = np.trace(second) * np.eye(3) - second
-    return Inertial(mass=inertial.mass * det, com=A @ inertial.com, inertia=(inertia + inertia.T) / 2)
+    return Inertial(
+        mass=inertial.mass * det, com=A @ inertial.com, inertia=(inertia + inertia.T) / 2
+    )
 
 
 def scale_object(obj: ArticulatedObject, scale: float | np.ndarray) -> ArticulatedObject:
@@ -128,5 +130,3 @@ def place(
         transform=pose.rigid,
         fixed_base=fixed_base,
     )
-
-

@@ -25,9 +25,8 @@ from __future__ import annotations
 
 import math
 import os
-import re
 import tempfile
-from collections.abc import Iterable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -35,27 +34,17 @@ import numpy as np
 from pxr import Gf, Sdf, Usd, UsdGeom, UsdPhysics, UsdSemantics, Vt
 
 from .collision import collision_pieces
+from .colors import link_color
 from .errors import FormatError
 from .kinematics import forward_kinematics
 from .model import ArticulatedObject, Joint, JointType, Link
+from .naming import safe_names
 from .placement import Placed
 from .transforms import quat_wxyz, rotation_to
 
-__all__ = ["UsdOptions", "prim_names", "write_usd"]
+__all__ = ["UsdOptions", "build_stage", "write_usd"]
 
 _RESERVED = {"joints", "visual"}
-
-LABEL_COLORS = {
-    "body": (0.72, 0.66, 0.58),
-    "base": (0.72, 0.66, 0.58),
-    "door": (0.35, 0.55, 0.80),
-    "drawer": (0.85, 0.55, 0.30),
-    "lid": (0.45, 0.75, 0.45),
-    "handle": (0.25, 0.25, 0.25),
-    "knob": (0.80, 0.25, 0.25),
-    "button": (0.80, 0.25, 0.25),
-}
-_PALETTE = [(0.55, 0.45, 0.75), (0.30, 0.70, 0.70), (0.85, 0.75, 0.30), (0.70, 0.40, 0.55)]
 
 
 @dataclass(frozen=True)
@@ -73,22 +62,6 @@ class UsdOptions:
     angular_damping: float = 0.5
     linear_damping: float = 5.0
     gravity: float = 9.81
-
-
-def prim_names(names: Iterable[str], reserved: Iterable[str] = ()) -> dict[str, str]:
-    """Map each name to a unique valid USD prim name (identifier)."""
-    taken = set(reserved)
-    out: dict[str, str] = {}
-    for name in names:
-        base = re.sub(r"[^A-Za-z0-9_]", "_", name) or "_"
-        if not (base[0].isalpha() or base[0] == "_"):
-            base = "_" + base
-        candidate, k = base, 1
-        while candidate in taken:
-            candidate, k = f"{base}_{k}", k + 1
-        taken.add(candidate)
-        out[name] = candidate
-    return out
 
 
 def _set_pose(xform: UsdGeom.Xformable, T: np.ndarray) -> None:
@@ -110,23 +83,21 @@ def _vec3f(v) -> Gf.Vec3f:
 def _author_mesh(stage: Usd.Stage, path: Sdf.Path, mesh) -> UsdGeom.Mesh:
     prim = UsdGeom.Mesh.Define(stage, path)
     prim.CreatePointsAttr(Vt.Vec3fArray.FromNumpy(np.asarray(mesh.vertices, dtype=np.float32)))
-    prim.CreateFaceVertexCountsAttr(Vt.IntArray.FromNumpy(np.full(len(mesh.faces), 3, dtype=np.int32)))
-    prim.CreateFaceVertexIndicesAttr(Vt.IntArray.FromNumpy(np.asarray(mesh.faces, dtype=np.int32).ravel()))
+    prim.CreateFaceVertexCountsAttr(
+        Vt.IntArray.FromNumpy(np.full(len(mesh.faces), 3, dtype=np.int32))
+    )
+    prim.CreateFaceVertexIndicesAttr(
+        Vt.IntArray.FromNumpy(np.asarray(mesh.faces, dtype=np.int32).ravel())
+    )
     prim.CreateSubdivisionSchemeAttr(UsdGeom.Tokens.none)
     lo, hi = mesh.bounds
     prim.CreateExtentAttr(Vt.Vec3fArray([_vec3f(lo), _vec3f(hi)]))
     return prim
 
 
-def _color(link: Link, index: int) -> tuple[float, float, float]:
-    if link.color is not None:
-        return link.color
-    if link.label in LABEL_COLORS:
-        return LABEL_COLORS[link.label]
-    return _PALETTE[index % len(_PALETTE)]
-
-
-def _author_link(stage: Usd.Stage, path: Sdf.Path, link: Link, pose: np.ndarray, index: int) -> None:
+def _author_link(
+    stage: Usd.Stage, path: Sdf.Path, link: Link, pose: np.ndarray, index: int
+) -> None:
     xform = UsdGeom.Xform.Define(stage, path)
     _set_pose(xform, pose)
     prim = xform.GetPrim()
@@ -146,7 +117,7 @@ def _author_link(stage: Usd.Stage, path: Sdf.Path, link: Link, pose: np.ndarray,
     mass_api.CreatePrincipalAxesAttr(_quatf(axes))
     if link.mesh is not None:
         visual = _author_mesh(stage, path.AppendChild("visual"), link.mesh)
-        visual.CreateDisplayColorAttr([_vec3f(_color(link, index))])
+        visual.CreateDisplayColorAttr([_vec3f(link_color(link, index))])
     for k, piece in enumerate(collision_pieces(link)):
         col = _author_mesh(stage, path.AppendChild(f"collision_{k}"), piece)
         col.CreatePurposeAttr(UsdGeom.Tokens.guide)
@@ -193,9 +164,7 @@ def _author_joint(
         prim.CreateLowerLimitAttr(float(lo))
         prim.CreateUpperLimitAttr(float(hi))
     dof = "angular" if kind.angular else "linear"
-    damping = (
-        options.angular_damping * math.pi / 180.0 if kind.angular else options.linear_damping
-    )
+    damping = options.angular_damping * math.pi / 180.0 if kind.angular else options.linear_damping
     drive = UsdPhysics.DriveAPI.Apply(usd_prim, dof)
     drive.CreateTypeAttr(UsdPhysics.Tokens.force)
     drive.CreateStiffnessAttr(0.0)
@@ -220,14 +189,14 @@ def _author_object(stage: Usd.Stage, root: Sdf.Path, placed: Placed, options: Us
     if obj.is_articulated:
         UsdPhysics.ArticulationRootAPI.Apply(prim)
 
-    link_names = prim_names([link.name for link in obj.links], reserved=_RESERVED)
+    link_names = safe_names([link.name for link in obj.links], reserved=_RESERVED)
     rest = forward_kinematics(obj)
     for index, link in enumerate(obj.links):
         _author_link(stage, path.AppendChild(link_names[link.name]), link, rest[link.name], index)
 
     joints_path = path.AppendChild("joints")
     UsdGeom.Scope.Define(stage, joints_path)
-    joint_names = prim_names([joint.name for joint in obj.joints], reserved={"root"})
+    joint_names = safe_names([joint.name for joint in obj.joints], reserved={"root"})
     for joint in obj.ordered_joints:
         _author_joint(
             stage,

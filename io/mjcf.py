@@ -1,0 +1,184 @@
+"""MJCF (MuJoCo): write an articulated object as nested bodies with its meshes beside it.
+
+Written layout::
+
+    <dir>/<name>.xml
+    <dir>/meshes/<link>_visual.obj          visual geom (group 2, no contacts)
+    <dir>/meshes/<link>_collision_<k>.obj   convex collision geoms (group 3)
+
+Each link is a ``<body>`` at its joint origin (the child frame at q = 0) with
+an explicit ``<inertial>``; revolute and continuous joints become ``hinge``,
+prismatic ``slide``, with ``range`` for limited ones; fixed joints have no
+joint element. A fixed-base object's root body hangs from the world at the
+placement; a free one gets a ``<freejoint>``. Link pairs whose collision
+shapes overlap at rest (a knob inside its cabinet's hull) are excluded from
+contact, as parent-child pairs already are in MuJoCo.
+"""
+
+from __future__ import annotations
+
+import os
+import xml.etree.ElementTree as ET
+from pathlib import Path
+
+import numpy as np
+
+from .collision import collision_pieces
+from .colors import link_color
+from .kinematics import forward_kinematics
+from .meshio import save_obj
+from .model import ArticulatedObject, JointType
+from .naming import safe_names
+from .placement import Placed
+from .transforms import quat_wxyz
+
+__all__ = ["overlapping_links", "write_mjcf"]
+
+_DAMPING = {"hinge": 0.5, "slide": 5.0}
+
+
+def _vec(v) -> str:
+    return " ".join(repr(float(c)) for c in v)
+
+
+def overlapping_links(obj: ArticulatedObject, pad: float = 1e-3) -> list[tuple[str, str]]:
+    """Pairs of links (not parent-child) whose collision bounding boxes overlap at rest."""
+    rest = forward_kinematics(obj)
+    boxes = {}
+    for link in obj.links:
+        pieces = collision_pieces(link)
+        if not pieces:
+            continue
+        pts = np.vstack([p.vertices for p in pieces])
+        pts = pts @ rest[link.name][:3, :3].T + rest[link.name][:3, 3]
+        boxes[link.name] = (pts.min(0) - pad, pts.max(0) + pad)
+    adjacent = {frozenset((j.parent, j.child)) for j in obj.joints}
+    names = list(boxes)
+    pairs = []
+    for i, a in enumerate(names):
+        for b in names[i + 1 :]:
+            (alo, ahi), (blo, bhi) = boxes[a], boxes[b]
+            if frozenset((a, b)) not in adjacent and np.all(alo <= bhi) and np.all(blo <= ahi):
+                pairs.append((a, b))
+    return pairs
+
+
+def write_mjcf(
+    placed: Placed | ArticulatedObject,
+    path: str | os.PathLike,
+    *,
+    timestep: float = 0.002,
+    ground: bool = False,
+) -> Path:
+    """Write one object as an MJCF model at ``path`` with meshes in ``meshes/`` beside it."""
+    if isinstance(placed, ArticulatedObject):
+        placed = Placed(placed.name, placed, np.eye(4))
+    obj = placed.object
+    path = Path(path)
+    (path.parent / "meshes").mkdir(parents=True, exist_ok=True)
+    names = safe_names([link.name for link in obj.links])
+
+    model = ET.Element("mujoco", model=obj.name)
+    ET.SubElement(
+        model,
+        "compiler",
+        angle="radian",
+        meshdir="meshes",
+        autolimits="true",
+        inertiafromgeom="false",
+    )
+    ET.SubElement(model, "option", timestep=repr(timestep), gravity="0 0 -9.81")
+    default = ET.SubElement(model, "default")
+    ET.SubElement(default, "geom", condim="3", friction="0.8 0.01 0.001")
+    asset = ET.SubElement(model, "asset")
+    world = ET.SubElement(model, "worldbody")
+    if ground:
+        ET.SubElement(world, "geom", name="ground", type="plane", size="10 10 0.1")
+
+    def add_meshes(body: ET.Element, link, index: int) -> None:
+        stem = names[link.name]
+        if link.mesh is not None:
+            save_obj(link.mesh, path.parent / "meshes" / f"{stem}_visual.obj")
+            ET.SubElement(
+                asset, "mesh", name=f"{stem}_visual", file=f"{stem}_visual.obj", inertia="shell"
+            )
+            rgb = link_color(link, index)
+            ET.SubElement(
+                body,
+                "geom",
+                name=f"{stem}_visual",
+                type="mesh",
+                mesh=f"{stem}_visual",
+                contype="0",
+                conaffinity="0",
+                group="2",
+                mass="0",
+                rgba=_vec((*rgb, 1)),
+            )
+        for k, piece in enumerate(collision_pieces(link)):
+            save_obj(piece, path.parent / "meshes" / f"{stem}_collision_{k}.obj")
+            ET.SubElement(
+                asset,
+                "mesh",
+                name=f"{stem}_collision_{k}",
+                file=f"{stem}_collision_{k}.obj",
+                inertia="shell",
+            )
+            ET.SubElement(
+                body,
+                "geom",
+                name=f"{stem}_collision_{k}",
+                type="mesh",
+                mesh=f"{stem}_collision_{k}",
+                group="3",
+                mass="0",
+                rgba="0.5 0.5 0.5 0.3",
+            )
+
+    def add_body(parent: ET.Element, link_name: str, T: np.ndarray, index: int) -> None:
+        link = obj.link(link_name)
+        body = ET.SubElement(
+            parent,
+            "body",
+            name=names[link_name],
+            pos=_vec(T[:3, 3]),
+            quat=_vec(quat_wxyz(T[:3, :3])),
+        )
+        joint = obj.parent_joint(link_name)
+        if joint is None and not placed.fixed_base:
+            ET.SubElement(body, "freejoint", name=f"{names[link_name]}_free")
+        if joint is not None and joint.type is not JointType.FIXED:
+            kind = "slide" if joint.type is JointType.PRISMATIC else "hinge"
+            attrs = {
+                "name": joint.name,
+                "type": kind,
+                "axis": _vec(joint.axis),
+                "damping": repr(_DAMPING[kind]),
+            }
+            if joint.limits is not None:
+                attrs["range"] = _vec(joint.limits)
+            ET.SubElement(body, "joint", **attrs)
+        inertial = link.mass_properties
+        ET.SubElement(
+            body,
+            "inertial",
+            pos=_vec(inertial.com),
+            mass=repr(inertial.mass),
+            fullinertia=_vec(inertial.inertia[[0, 1, 2, 0, 0, 1], [0, 1, 2, 1, 2, 2]]),
+        )
+        add_meshes(body, link, index)
+        for k, child in enumerate(j for j in obj.ordered_joints if j.parent == link_name):
+            add_body(body, child.child, child.origin, index + k + 1)
+
+    add_body(world, obj.root.name, placed.transform, 0)
+    pairs = overlapping_links(obj)
+    if pairs:
+        contact = ET.SubElement(model, "contact")
+        for a, b in pairs:
+            ET.SubElement(contact, "exclude", body1=names[a], body2=names[b])
+
+    ET.indent(model)
+    tmp = path.with_name(f".{path.name}.tmp")
+    ET.ElementTree(model).write(tmp, encoding="utf-8")
+    os.replace(tmp, path)
+    return path
