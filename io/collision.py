@@ -24,9 +24,17 @@ from dataclasses import dataclass, replace
 import numpy as np
 import trimesh
 
+from .kinematics import forward_kinematics
 from .model import ArticulatedObject, Link
 
-__all__ = ["CollisionConfig", "collision_pieces", "convex_hull", "decompose", "with_collision"]
+__all__ = [
+    "CollisionConfig",
+    "collision_pieces",
+    "convex_hull",
+    "decompose",
+    "overlapping_pairs",
+    "with_collision",
+]
 
 log = logging.getLogger(__name__)
 
@@ -156,3 +164,25 @@ def with_collision(
         for link in obj.links
     )
     return replace(obj, links=links)
+
+
+def overlapping_pairs(obj: ArticulatedObject, pad: float = 1e-3) -> list[tuple[str, str]]:
+    """Pairs of links (not parent-child) whose collision bounding boxes overlap at rest."""
+    rest = forward_kinematics(obj)
+    boxes = {}
+    for link in obj.links:
+        pieces = collision_pieces(link)
+        if not pieces:
+            continue
+        pts = np.vstack([p.vertices for p in pieces])
+        pts = pts @ rest[link.name][:3, :3].T + rest[link.name][:3, 3]
+        boxes[link.name] = (pts.min(0) - pad, pts.max(0) + pad)
+    adjacent = {frozenset((j.parent, j.child)) for j in obj.joints}
+    names = list(boxes)
+    pairs = []
+    for i, a in enumerate(names):
+        for b in names[i + 1 :]:
+            (alo, ahi), (blo, bhi) = boxes[a], boxes[b]
+            if frozenset((a, b)) not in adjacent and np.all(alo <= bhi) and np.all(blo <= ahi):
+                pairs.append((a, b))
+    return pairs

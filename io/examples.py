@@ -81,7 +81,7 @@ def cabinet(width=0.8, depth=0.5, height=1.0, name="cabinet") -> ArticulatedObje
                 "body",
                 f"door_{side}",
                 origin=make_transform(translation=hinge),
-                axis=(0.0, 0.0, -sign),
+                axis=(0.0, 0.0, sign),
                 limits=(0.0, np.pi / 2),
             )
         )
@@ -143,9 +143,9 @@ def door_with_handle(width=0.9, height=2.0, name="door") -> ArticulatedObject:
         _box((width, 0.1, f), (0.0, 0.0, height + f / 2)),
     )
     leaf = _box((width - 0.01, t, height - 0.01), (width / 2, 0.0, 0.0))
-    lever = _union(
+    lever = _union(  # points back towards the hinge, as door levers do
         _box((0.02, 0.05, 0.02), (0.0, -0.025, 0.0)),
-        _box((0.13, 0.02, 0.02), (0.055, -0.05, 0.0)),
+        _box((0.13, 0.02, 0.02), (-0.055, -0.06, 0.0)),
     )
     hinge = make_transform(translation=(-width / 2, 0.0, height / 2))
     handle_at = make_transform(translation=(width - 0.1, -t / 2, -0.05))

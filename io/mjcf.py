@@ -10,9 +10,9 @@ Each link is a ``<body>`` at its joint origin (the child frame at q = 0) with
 an explicit ``<inertial>``; revolute and continuous joints become ``hinge``,
 prismatic ``slide``, with ``range`` for limited ones; fixed joints have no
 joint element. A fixed-base object's root body hangs from the world at the
-placement; a free one gets a ``<freejoint>``. Link pairs whose collision
-shapes overlap at rest (a knob inside its cabinet's hull) are excluded from
-contact, as parent-child pairs already are in MuJoCo.
+placement; a free one gets a ``<freejoint>``. Jointed link pairs, and pairs
+whose collision shapes overlap at rest (a knob inside its cabinet's hull),
+are excluded from contact.
 """
 
 from __future__ import annotations
@@ -23,44 +23,21 @@ from pathlib import Path
 
 import numpy as np
 
-from .collision import collision_pieces
+from .collision import collision_pieces, overlapping_pairs
 from .colors import link_color
-from .kinematics import forward_kinematics
 from .meshio import save_obj
 from .model import ArticulatedObject, JointType
 from .naming import safe_names
 from .placement import Placed
 from .transforms import quat_wxyz
 
-__all__ = ["overlapping_links", "write_mjcf"]
+__all__ = ["write_mjcf"]
 
 _DAMPING = {"hinge": 0.5, "slide": 5.0}
 
 
 def _vec(v) -> str:
     return " ".join(repr(float(c)) for c in v)
-
-
-def overlapping_links(obj: ArticulatedObject, pad: float = 1e-3) -> list[tuple[str, str]]:
-    """Pairs of links (not parent-child) whose collision bounding boxes overlap at rest."""
-    rest = forward_kinematics(obj)
-    boxes = {}
-    for link in obj.links:
-        pieces = collision_pieces(link)
-        if not pieces:
-            continue
-        pts = np.vstack([p.vertices for p in pieces])
-        pts = pts @ rest[link.name][:3, :3].T + rest[link.name][:3, 3]
-        boxes[link.name] = (pts.min(0) - pad, pts.max(0) + pad)
-    adjacent = {frozenset((j.parent, j.child)) for j in obj.joints}
-    names = list(boxes)
-    pairs = []
-    for i, a in enumerate(names):
-        for b in names[i + 1 :]:
-            (alo, ahi), (blo, bhi) = boxes[a], boxes[b]
-            if frozenset((a, b)) not in adjacent and np.all(alo <= bhi) and np.all(blo <= ahi):
-                pairs.append((a, b))
-    return pairs
 
 
 def write_mjcf(
@@ -171,7 +148,9 @@ def write_mjcf(
             add_body(body, child.child, child.origin, index + k + 1)
 
     add_body(world, obj.root.name, placed.transform, 0)
-    pairs = overlapping_links(obj)
+    # MuJoCo filters parent-child contacts except where the parent is welded to the world,
+    # which is every fixed-base object's root: exclude jointed pairs explicitly.
+    pairs = [(j.parent, j.child) for j in obj.joints] + overlapping_pairs(obj)
     if pairs:
         contact = ET.SubElement(model, "contact")
         for a, b in pairs:

@@ -33,7 +33,7 @@ from pathlib import Path
 import numpy as np
 from pxr import Gf, Sdf, Usd, UsdGeom, UsdPhysics, UsdSemantics, Vt
 
-from .collision import collision_pieces
+from .collision import collision_pieces, overlapping_pairs
 from .colors import link_color
 from .errors import FormatError
 from .kinematics import forward_kinematics
@@ -193,6 +193,13 @@ def _author_object(stage: Usd.Stage, root: Sdf.Path, placed: Placed, options: Us
     rest = forward_kinematics(obj)
     for index, link in enumerate(obj.links):
         _author_link(stage, path.AppendChild(link_names[link.name]), link, rest[link.name], index)
+
+    # jointed pairs are filtered by simulators already; overlapping others explicitly
+    for a, b in overlapping_pairs(obj):
+        UsdPhysics.FilteredPairsAPI.Apply(stage.GetPrimAtPath(path.AppendChild(link_names[a])))
+        UsdPhysics.FilteredPairsAPI(
+            stage.GetPrimAtPath(path.AppendChild(link_names[a]))
+        ).GetFilteredPairsRel().AddTarget(path.AppendChild(link_names[b]))
 
     joints_path = path.AppendChild("joints")
     UsdGeom.Scope.Define(stage, joints_path)

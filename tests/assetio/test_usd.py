@@ -1,0 +1,149 @@
+"""The USD stage, checked by meaning: validators, the UsdPhysics parser, the layout."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from pxr import Usd, UsdGeom, UsdPhysics, UsdValidation
+
+from assetio import Pose, examples, place, write_usd
+from assetio.transforms import quat_wxyz
+
+
+@pytest.fixture(scope="module")
+def stage_path(tmp_path_factory, scene_objects):
+    floating = place(examples.laptop(), Pose(translation=(3.0, 0.0, 0.5)), id="loose", fixed_base=False)
+    return write_usd(tmp_path_factory.mktemp("usd") / "scene.usda", [*scene_objects, floating])
+
+
+def _errors(stage):
+    validators = UsdValidation.ValidationRegistry().GetOrLoadAllValidators()
+    return [
+        e
+        for e in UsdValidation.ValidationContext(validators).Validate(stage)
+        if e.GetType() == UsdValidation.ValidationErrorType.Error
+    ]
+
+
+def test_validators_report_no_errors(stage_path):
+    assert [e.GetMessage() for e in _errors(Usd.Stage.Open(str(stage_path)))] == []
+
+
+def test_validators_do_catch_a_broken_stage(stage_path):
+    stage = Usd.Stage.Open(str(stage_path))
+    hinge = UsdPhysics.Joint(stage.GetPrimAtPath("/World/Objects/laptop/joints/lid_hinge"))
+    hinge.GetBody0Rel().SetTargets(["/World/nothing"])
+    UsdPhysics.MassAPI(stage.GetPrimAtPath("/World/Objects/door/leaf")).GetMassAttr().Set(-1.0)
+    names = sorted(e.GetName() for e in _errors(stage))
+    assert names == ["JointInvalidPrimRel", "MassInvalidValues"]
+
+
+def test_stage_metadata(stage_path):
+    stage = Usd.Stage.Open(str(stage_path))
+    assert UsdGeom.GetStageUpAxis(stage) == UsdGeom.Tokens.z
+    assert UsdGeom.GetStageMetersPerUnit(stage) == 1.0
+    assert UsdPhysics.GetStageKilogramsPerUnit(stage) == 1.0
+    assert stage.GetDefaultPrim().GetPath() == "/World"
+    scene = UsdPhysics.Scene(stage.GetPrimAtPath("/World/PhysicsScene"))
+    assert tuple(scene.GetGravityDirectionAttr().Get()) == (0.0, 0.0, -1.0)
+
+
+def test_physics_parser_sees_articulations_bodies_joints(stage_path):
+    stage = Usd.Stage.Open(str(stage_path))
+    parsed = UsdPhysics.UsdPhysicsLoadStageFromPrimRange(stage, ["/World"])
+    paths = {str(kind).split(".")[-1]: sorted(str(p) for p in v[0]) for kind, v in parsed.items()}
+    root = "/World/Objects"
+    assert paths["Articulation"] == sorted(
+        f"{root}/{i}" for i in ("cabinet", "laptop", "door", "big_cabinet", "loose")
+    )
+    assert len(paths["RigidBody"]) == 5 + 2 + 3 + 5 + 2
+    assert len(paths["RevoluteJoint"]) == 2 + 1 + 2 + 2 + 1
+    assert len(paths["PrismaticJoint"]) == 2 + 2
+    # one root FixedJoint per fixed-base object, none for the floating one
+    assert paths["FixedJoint"] == sorted(
+        f"{root}/{i}/joints/root" for i in ("cabinet", "laptop", "door", "big_cabinet")
+    )
+
+
+def test_joint_bodies_axes_and_degree_limits(stage_path):
+    stage = Usd.Stage.Open(str(stage_path))
+    parsed = UsdPhysics.UsdPhysicsLoadStageFromPrimRange(stage, ["/World"])
+    revolute = dict(zip(*parsed[UsdPhysics.ObjectType.RevoluteJoint], strict=True))
+    hinge = revolute[stage.GetPrimAtPath("/World/Objects/door/joints/handle_turn").GetPath()]
+    assert str(hinge.body0) == "/World/Objects/door/leaf"
+    assert str(hinge.body1) == "/World/Objects/door/handle"
+    assert hinge.axis == UsdPhysics.Axis.X
+    assert math.isclose(hinge.limit.lower, 0.0) and math.isclose(hinge.limit.upper, math.degrees(0.8), rel_tol=1e-6)
+
+    prismatic = dict(zip(*parsed[UsdPhysics.ObjectType.PrismaticJoint], strict=True))
+    slide = prismatic[stage.GetPrimAtPath("/World/Objects/big_cabinet/joints/drawer_0_slide").GetPath()]
+    # the drawer's travel scales with the object: 0.35 m at scale 1 -> 0.595 m at 1.7
+    assert math.isclose(slide.limit.upper, 0.35 * 1.7, rel_tol=1e-6)
+
+
+def _world_axis(stage, joint_path):
+    """The joint's X axis (its motion axis) in the world, from body0 and localRot0."""
+    joint = UsdPhysics.Joint(stage.GetPrimAtPath(joint_path))
+    body0 = stage.GetPrimAtPath(joint.GetBody0Rel().GetTargets()[0])
+    world = np.array(UsdGeom.XformCache().GetLocalToWorldTransform(body0)).T  # column-major
+    q = joint.GetLocalRot0Attr().Get()
+    from scipy.spatial.transform import Rotation
+
+    local = Rotation.from_quat([*q.GetImaginary(), q.GetReal()]).as_matrix()
+    return world[:3, :3] @ local[:, 0]
+
+
+def test_axes_point_the_right_way_in_the_world(stage_path, scene_objects):
+    stage = Usd.Stage.Open(str(stage_path))
+    assert np.allclose(_world_axis(stage, "/World/Objects/cabinet/joints/door_right_hinge"), [0, 0, 1], atol=1e-6)
+    assert np.allclose(_world_axis(stage, "/World/Objects/cabinet/joints/drawer_0_slide"), [0, -1, 0], atol=1e-6)
+    big = scene_objects[3]
+    expected = big.transform[:3, :3] @ np.array([0.0, -1.0, 0.0])
+    assert np.allclose(_world_axis(stage, "/World/Objects/big_cabinet/joints/drawer_0_slide"), expected, atol=1e-6)
+
+
+def test_object_placed_by_translate_and_orient_only(stage_path, scene_objects):
+    stage = Usd.Stage.Open(str(stage_path))
+    xform = UsdGeom.Xformable(stage.GetPrimAtPath("/World/Objects/big_cabinet"))
+    ops = [op.GetOpName() for op in xform.GetOrderedXformOps()]
+    assert ops == ["xformOp:translate", "xformOp:orient"]
+    q = xform.GetOrderedXformOps()[1].Get()
+    assert np.allclose([q.GetReal(), *q.GetImaginary()], quat_wxyz(scene_objects[3].transform[:3, :3]))
+
+
+def test_links_carry_mass_collision_and_drives(stage_path):
+    stage = Usd.Stage.Open(str(stage_path))
+    body = stage.GetPrimAtPath("/World/Objects/big_cabinet/body")
+    small = stage.GetPrimAtPath("/World/Objects/cabinet/body")
+    m_big = UsdPhysics.MassAPI(body).GetMassAttr().Get()
+    m_small = UsdPhysics.MassAPI(small).GetMassAttr().Get()
+    assert math.isclose(m_big / m_small, 1.7**3, rel_tol=1e-4)  # mass baked with the scale
+    col = stage.GetPrimAtPath("/World/Objects/cabinet/body/collision_0")
+    assert col.HasAPI(UsdPhysics.CollisionAPI) and col.HasAPI(UsdPhysics.MeshCollisionAPI)
+    assert UsdGeom.Imageable(col).GetPurposeAttr().Get() == UsdGeom.Tokens.guide
+    assert UsdPhysics.MeshCollisionAPI(col).GetApproximationAttr().Get() == "convexHull"
+    hinge = stage.GetPrimAtPath("/World/Objects/cabinet/joints/door_left_hinge")
+    drive = UsdPhysics.DriveAPI(hinge, "angular")
+    assert drive and drive.GetStiffnessAttr().Get() == 0.0 and drive.GetDampingAttr().Get() > 0.0
+    # PhysxSchema's JointStateAPI is not registered in usd-core: read the authored list
+    assert "PhysicsJointStateAPI:angular" in hinge.GetMetadata("apiSchemas").GetAddedOrExplicitItems()
+    assert hinge.GetAttribute("state:angular:physics:position").Get() == 0.0
+    slide = stage.GetPrimAtPath("/World/Objects/cabinet/joints/drawer_0_slide")
+    assert UsdPhysics.DriveAPI(slide, "linear").GetStiffnessAttr().Get() == 0.0
+
+
+def test_write_is_atomic(tmp_path, monkeypatch):
+    from pxr import Sdf
+
+    target = tmp_path / "scene.usda"
+    monkeypatch.setattr(Sdf.Layer, "Export", lambda self, path: False)
+    with pytest.raises(Exception, match="USD export failed"):
+        write_usd(target, examples.laptop())
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_duplicate_ids_are_rejected(tmp_path):
+    with pytest.raises(Exception, match=r"duplicate object ids \['laptop'\]"):
+        write_usd(tmp_path / "s.usda", [examples.laptop(), examples.laptop()])
