@@ -3,10 +3,16 @@
 Simulators collide convex pieces. A link's convex hull is fast but fills
 openings (a cabinet body's hull is a solid box, so its doors and drawers could
 never close into it); CoACD (Wei et al., SIGGRAPH 2022) splits a mesh into
-near-convex pieces that keep the openings. Its cost is bounded by
-:class:`CollisionConfig` (number of pieces, search effort, vertices per
-piece). When coacd is not installed or fails on a mesh, the convex hull is
-used and the reason logged.
+near-convex pieces that keep the openings.
+
+A link mesh is first split into connected components. A component that is
+already convex (a panel, a box, a cylinder: most of what the procedural
+generator and CAD-like assets are made of) becomes its own hull at once; only
+the concave rest goes to CoACD. CoACD runs in a child process with a
+wall-clock budget (:attr:`CollisionConfig.time_budget`): when it runs out,
+crashes, fails or is not installed, that part gets its convex hull and the
+reason is logged. Its search effort is bounded by :class:`CollisionConfig`
+(pieces, tree-search iterations, vertices per piece).
 
 Results are cached in memory by mesh content and settings, so a link
 exported to USD, URDF and MJCF is decomposed once. :func:`with_collision`
@@ -17,7 +23,11 @@ scales them with the link (a scaled convex piece stays convex).
 from __future__ import annotations
 
 import hashlib
+import io
+import json
 import logging
+import subprocess
+import sys
 from collections import OrderedDict
 from dataclasses import dataclass, replace
 
@@ -55,6 +65,10 @@ class CollisionConfig:
         mcts_iterations: CoACD tree-search iterations (its main cost).
         max_piece_vertices: vertices kept per convex piece.
         seed: CoACD's random seed (decompositions are deterministic with it).
+        time_budget: seconds CoACD may spend on one link before its hull is
+            used instead.
+        convex_tolerance: a watertight component whose volume is within this
+            fraction of its hull's counts as convex and skips CoACD.
     """
 
     method: str = "coacd"
@@ -64,10 +78,14 @@ class CollisionConfig:
     mcts_iterations: int = 60
     max_piece_vertices: int = 64
     seed: int = 0
+    time_budget: float = 30.0
+    convex_tolerance: float = 0.02
 
     def __post_init__(self) -> None:
         if self.method not in ("coacd", "hull"):
             raise ValueError(f"collision method must be 'coacd' or 'hull', got {self.method!r}")
+        if not self.time_budget > 0:
+            raise ValueError(f"collision time_budget must be > 0 seconds, got {self.time_budget}")
 
 
 def convex_hull(mesh: trimesh.Trimesh) -> trimesh.Trimesh:
@@ -112,37 +130,70 @@ def decompose(
 def _decompose(mesh: trimesh.Trimesh, config: CollisionConfig) -> tuple[trimesh.Trimesh, ...]:
     if config.method == "hull" or mesh.is_convex:
         return (convex_hull(mesh),)
+    convex, concave = [], []
+    for part in mesh.split(only_watertight=False):
+        (convex if _is_convex(part, config.convex_tolerance) else concave).append(part)
+    pieces = [convex_hull(part) for part in convex]
+    if concave:
+        rest = trimesh.util.concatenate(concave) if len(concave) > 1 else concave[0]
+        pieces.extend(_coacd(rest, config))
+    return tuple(pieces)
+
+
+def _is_convex(part: trimesh.Trimesh, tolerance: float) -> bool:
+    if part.is_convex:
+        return True
+    if not part.is_watertight:
+        return False
     try:
-        import coacd
-    except ImportError:
-        log.warning(
-            "coacd is not installed (pip install 'scenekit[collision]'): using convex hulls"
-        )
-        return (convex_hull(mesh),)
+        hull = part.convex_hull.volume
+    except Exception:  # qhull fails on flat point sets: a flat piece is its own hull
+        return True
+    return hull <= 1e-12 or abs(hull - abs(part.volume)) <= tolerance * hull
+
+
+def _coacd(mesh: trimesh.Trimesh, config: CollisionConfig) -> list[trimesh.Trimesh]:
+    """CoACD pieces of ``mesh`` within the time budget; its hull otherwise."""
+    kwargs = {
+        "threshold": config.threshold,
+        "max_convex_hull": config.max_pieces,
+        "resolution": config.resolution,
+        "mcts_iterations": config.mcts_iterations,
+        "max_ch_vertex": config.max_piece_vertices,
+        "decimate": True,
+        "seed": config.seed,
+    }
+    buf = io.BytesIO()
+    np.savez(buf, vertices=mesh.vertices, faces=mesh.faces, kwargs=json.dumps(kwargs))
     try:
-        coacd.set_log_level("error")
-        parts = coacd.run_coacd(
-            coacd.Mesh(
-                np.asarray(mesh.vertices, dtype=np.float64), np.asarray(mesh.faces, dtype=np.int32)
-            ),
-            threshold=config.threshold,
-            max_convex_hull=config.max_pieces,
-            resolution=config.resolution,
-            mcts_iterations=config.mcts_iterations,
-            max_ch_vertex=config.max_piece_vertices,
-            decimate=True,
-            seed=config.seed,
+        done = subprocess.run(
+            [sys.executable, "-m", "assetio._coacd_worker"],
+            input=buf.getvalue(),
+            capture_output=True,
+            timeout=config.time_budget,
+            check=False,
         )
-        pieces = tuple(
-            convex_hull(trimesh.Trimesh(np.asarray(v), np.asarray(f), process=True))
-            for v, f in parts
-        )
-    except Exception as e:  # coacd raises RuntimeError on degenerate input
-        log.warning("coacd failed (%s): using the convex hull", e)
-        return (convex_hull(mesh),)
+    except subprocess.TimeoutExpired:
+        log.warning("coacd ran past its %.0f s budget: using the convex hull", config.time_budget)
+        return [convex_hull(mesh)]
+    if done.returncode != 0:
+        err = done.stderr.decode(errors="replace").strip().splitlines()
+        reason = err[-1] if err else f"exit status {done.returncode}"
+        if "No module named 'coacd'" in reason:
+            log.warning(
+                "coacd is not installed (pip install 'scenekit[collision]'): using convex hulls"
+            )
+        else:
+            log.warning("coacd failed (%s): using the convex hull", reason)
+        return [convex_hull(mesh)]
+    out = np.load(io.BytesIO(done.stdout))
+    pieces = [
+        convex_hull(trimesh.Trimesh(out[f"v{k}"], out[f"f{k}"], process=True))
+        for k in range(len(out.files) // 2)
+    ]
     if not pieces:
         log.warning("coacd returned no pieces: using the convex hull")
-        return (convex_hull(mesh),)
+        return [convex_hull(mesh)]
     return pieces
 
 

@@ -72,12 +72,21 @@ class NewtonStage:
 
 
 def load_newton(usd_path: str | os.PathLike) -> NewtonStage:
-    """Parse a stage with ``newton.ModelBuilder.add_usd`` (Z up, as our stages are)."""
+    """Parse a stage with ``newton.ModelBuilder.add_usd`` (Z up, as our stages are).
+
+    The Newton and PhysX schema resolvers are passed so that authored
+    ``PhysicsJointStateAPI`` positions become the builder's initial ``joint_q``.
+    """
     os.environ.setdefault("WARP_CACHE_PATH", str(Path.home() / ".cache" / "scenekit-warp"))
-    _require("warp").config.quiet = True
+    warp = _require("warp")
+    warp.config.quiet = True
+    warp.config.log_level = warp.LOG_WARNING
     newton = _require("newton")
     builder = newton.ModelBuilder()
-    result = builder.add_usd(str(usd_path))
+    result = builder.add_usd(
+        str(usd_path),
+        schema_resolvers=[newton.usd.SchemaResolverNewton(), newton.usd.SchemaResolverPhysx()],
+    )
     return NewtonStage(
         builder=builder,
         joints=dict(result["path_joint_map"]),

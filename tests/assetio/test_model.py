@@ -14,10 +14,10 @@ from assetio import (
     Link,
     ModelError,
     articulate,
+    examples,
     forward_kinematics,
     joint_axes,
 )
-from assetio import examples
 from assetio.transforms import make_transform
 
 

@@ -38,12 +38,16 @@ def test_urdf_mesh_paths_are_relative(tmp_path):
 def test_urdf_errors_name_the_file_and_element(tmp_path):
     path = write_urdf(examples.laptop(), tmp_path / "laptop.urdf")
     (tmp_path / "meshes" / "lid_visual.obj").unlink()
-    with pytest.raises(FormatError, match=r"laptop.urdf: link 'lid'.visual\[0\]: mesh file .* does not exist"):
+    with pytest.raises(
+        FormatError, match=r"laptop.urdf: link 'lid'.visual\[0\]: mesh file .* does not exist"
+    ):
         read_urdf(path)
     path = write_urdf(examples.laptop(), tmp_path / "laptop.urdf")
     text = path.read_text().replace('lower="0.0"', 'lower="0.5"')
     path.write_text(text)
-    with pytest.raises(FormatError, match=r"joint 'lid_hinge'.limits: rest state q = 0 lies outside"):
+    with pytest.raises(
+        FormatError, match=r"joint 'lid_hinge'.limits: rest state q = 0 lies outside"
+    ):
         read_urdf(path)
 
 
@@ -74,16 +78,30 @@ def test_mjcf_structure(scene_objects, tmp_path):
 @pytest.mark.parametrize(
     ("index", "targets", "gains"),
     [
-        (0, {"door_left_hinge": 1.0, "drawer_1_slide": 0.25}, {"door_left_hinge": (200, 20), "drawer_1_slide": (2000, 200)}),
+        (
+            0,
+            {"door_left_hinge": 1.0, "drawer_1_slide": 0.25},
+            {"door_left_hinge": (200, 20), "drawer_1_slide": (2000, 200)},
+        ),
         (1, {"lid_hinge": 1.6}, {"lid_hinge": (100, 5)}),
-        (2, {"leaf_hinge": 0.9, "handle_turn": 0.6}, {"leaf_hinge": (800, 100), "handle_turn": (20, 1)}),
-        (3, {"door_right_hinge": 1.2, "drawer_0_slide": 0.5}, {"door_right_hinge": (2000, 200), "drawer_0_slide": (5000, 500)}),
+        (
+            2,
+            {"leaf_hinge": 0.9, "handle_turn": 0.6},
+            {"leaf_hinge": (800, 100), "handle_turn": (20, 1)},
+        ),
+        (
+            3,
+            {"door_right_hinge": 1.2, "drawer_0_slide": 0.5},
+            {"door_right_hinge": (2000, 200), "drawer_0_slide": (5000, 500)},
+        ),
     ],
     ids=["cabinet", "laptop", "door", "big_cabinet"],
 )
 def test_mjcf_drive_reaches_targets(scene_objects, tmp_path, index, targets, gains):
     placed = scene_objects[index]
-    result = drive_mujoco(write_mjcf(placed, tmp_path / f"{placed.id}.xml"), targets, gains, seconds=2.0)
+    result = drive_mujoco(
+        write_mjcf(placed, tmp_path / f"{placed.id}.xml"), targets, gains, seconds=2.0
+    )
     assert result.finite
     for name, target in targets.items():
         tol = math.radians(2.0) if placed.object.joint(name).type.angular else 0.005

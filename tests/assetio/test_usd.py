@@ -14,7 +14,9 @@ from assetio.transforms import quat_wxyz
 
 @pytest.fixture(scope="module")
 def stage_path(tmp_path_factory, scene_objects):
-    floating = place(examples.laptop(), Pose(translation=(3.0, 0.0, 0.5)), id="loose", fixed_base=False)
+    floating = place(
+        examples.laptop(), Pose(translation=(3.0, 0.0, 0.5)), id="loose", fixed_base=False
+    )
     return write_usd(tmp_path_factory.mktemp("usd") / "scene.usda", [*scene_objects, floating])
 
 
@@ -75,10 +77,14 @@ def test_joint_bodies_axes_and_degree_limits(stage_path):
     assert str(hinge.body0) == "/World/Objects/door/leaf"
     assert str(hinge.body1) == "/World/Objects/door/handle"
     assert hinge.axis == UsdPhysics.Axis.X
-    assert math.isclose(hinge.limit.lower, 0.0) and math.isclose(hinge.limit.upper, math.degrees(0.8), rel_tol=1e-6)
+    assert math.isclose(hinge.limit.lower, 0.0) and math.isclose(
+        hinge.limit.upper, math.degrees(0.8), rel_tol=1e-6
+    )
 
     prismatic = dict(zip(*parsed[UsdPhysics.ObjectType.PrismaticJoint], strict=True))
-    slide = prismatic[stage.GetPrimAtPath("/World/Objects/big_cabinet/joints/drawer_0_slide").GetPath()]
+    slide = prismatic[
+        stage.GetPrimAtPath("/World/Objects/big_cabinet/joints/drawer_0_slide").GetPath()
+    ]
     # the drawer's travel scales with the object: 0.35 m at scale 1 -> 0.595 m at 1.7
     assert math.isclose(slide.limit.upper, 0.35 * 1.7, rel_tol=1e-6)
 
@@ -97,11 +103,17 @@ def _world_axis(stage, joint_path):
 
 def test_axes_point_the_right_way_in_the_world(stage_path, scene_objects):
     stage = Usd.Stage.Open(str(stage_path))
-    assert np.allclose(_world_axis(stage, "/World/Objects/cabinet/joints/door_right_hinge"), [0, 0, 1], atol=1e-6)
-    assert np.allclose(_world_axis(stage, "/World/Objects/cabinet/joints/drawer_0_slide"), [0, -1, 0], atol=1e-6)
+    assert np.allclose(
+        _world_axis(stage, "/World/Objects/cabinet/joints/door_right_hinge"), [0, 0, 1], atol=1e-6
+    )
+    assert np.allclose(
+        _world_axis(stage, "/World/Objects/cabinet/joints/drawer_0_slide"), [0, -1, 0], atol=1e-6
+    )
     big = scene_objects[3]
     expected = big.transform[:3, :3] @ np.array([0.0, -1.0, 0.0])
-    assert np.allclose(_world_axis(stage, "/World/Objects/big_cabinet/joints/drawer_0_slide"), expected, atol=1e-6)
+    assert np.allclose(
+        _world_axis(stage, "/World/Objects/big_cabinet/joints/drawer_0_slide"), expected, atol=1e-6
+    )
 
 
 def test_object_placed_by_translate_and_orient_only(stage_path, scene_objects):
@@ -110,7 +122,9 @@ def test_object_placed_by_translate_and_orient_only(stage_path, scene_objects):
     ops = [op.GetOpName() for op in xform.GetOrderedXformOps()]
     assert ops == ["xformOp:translate", "xformOp:orient"]
     q = xform.GetOrderedXformOps()[1].Get()
-    assert np.allclose([q.GetReal(), *q.GetImaginary()], quat_wxyz(scene_objects[3].transform[:3, :3]))
+    assert np.allclose(
+        [q.GetReal(), *q.GetImaginary()], quat_wxyz(scene_objects[3].transform[:3, :3])
+    )
 
 
 def test_links_carry_mass_collision_and_drives(stage_path):
@@ -128,7 +142,9 @@ def test_links_carry_mass_collision_and_drives(stage_path):
     drive = UsdPhysics.DriveAPI(hinge, "angular")
     assert drive and drive.GetStiffnessAttr().Get() == 0.0 and drive.GetDampingAttr().Get() > 0.0
     # PhysxSchema's JointStateAPI is not registered in usd-core: read the authored list
-    assert "PhysicsJointStateAPI:angular" in hinge.GetMetadata("apiSchemas").GetAddedOrExplicitItems()
+    assert (
+        "PhysicsJointStateAPI:angular" in hinge.GetMetadata("apiSchemas").GetAddedOrExplicitItems()
+    )
     assert hinge.GetAttribute("state:angular:physics:position").Get() == 0.0
     slide = stage.GetPrimAtPath("/World/Objects/cabinet/joints/drawer_0_slide")
     assert UsdPhysics.DriveAPI(slide, "linear").GetStiffnessAttr().Get() == 0.0
