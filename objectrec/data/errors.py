@@ -1,0 +1,17 @@
+"""Exceptions raised by :mod:`objectrec.data`."""
+
+from __future__ import annotations
+
+__all__ = ["DataError", "PartNetError", "ShardError"]
+
+
+class DataError(Exception):
+    """Base class of every error raised by :mod:`objectrec.data`."""
+
+
+class ShardError(DataError):
+    """A shard directory cannot be written or read (wrong contents, mismatched settings)."""
+
+
+class PartNetError(DataError):
+    """A PartNet-Mobility object folder cannot be loaded; the message names the file."""

@@ -1,0 +1,502 @@
+"""Appliances: Refrigerator, Dishwasher, Oven, WashingMachine, Microwave, Safe."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from assetio import JointType
+
+from .cabinetry import FrontStyle, carcass, drawer, fill_cell, inner_drawer
+from .parts import (
+    GLASS,
+    PLASTIC,
+    SHEET,
+    STEEL,
+    Assembly,
+    X,
+    Y,
+    Z,
+    bar_handle,
+    box,
+    cylinder,
+    front_leaf,
+    hinge_axis,
+    lathe,
+    push_button,
+    ring,
+    rounded_box,
+)
+
+__all__ = [
+    "DISHWASHER_VARIANTS",
+    "FRIDGE_VARIANTS",
+    "MICROWAVE_VARIANTS",
+    "OVEN_VARIANTS",
+    "SAFE_VARIANTS",
+    "WASHER_VARIANTS",
+    "dishwasher",
+    "microwave",
+    "oven",
+    "refrigerator",
+    "safe",
+    "washing_machine",
+]
+
+FRIDGE_VARIANTS = ("top_freezer", "bottom_freezer", "side_by_side", "single_door", "french_door")
+DISHWASHER_VARIANTS = ("two_rack", "three_rack", "compact", "double_drawer")
+OVEN_VARIANTS = ("single", "with_drawer", "double", "range")
+WASHER_VARIANTS = ("front_loader", "front_loader_drawer", "top_loader", "top_loader_window")
+MICROWAVE_VARIANTS = ("button_panel", "dial_panel", "flatbed", "drawer")
+SAFE_VARIANTS = ("dial", "keypad", "dial_drawer", "wheel")
+
+
+def _style(rng, thickness, handle_len, bevel=0.006, door=(80, 120), handle="bar") -> FrontStyle:
+    return FrontStyle(
+        gap=float(rng.uniform(0.003, 0.006)),
+        thickness=float(thickness),
+        bevel=bevel,
+        handle=handle,
+        handle_len=float(handle_len),
+        door_max=float(np.radians(rng.uniform(*door))),
+        drawer_frac=float(rng.uniform(0.5, 0.8)),
+    )
+
+
+def _dial(asm, parent, name, at, radius, label="knob", normal=-Y) -> None:
+    """A continuous knob on a surface at ``at`` whose outward normal is ``normal``."""
+    at, n = np.asarray(at, dtype=float), np.asarray(normal, dtype=float)
+    h = radius * 0.9
+    body = lathe([(0, 0), (radius, 0), (radius * 0.85, h), (0, h)], at, n, sections=20)
+    side = np.cross(n, Z) if abs(n[2]) < 0.9 else X
+    ridge_lo = at + n * h - side * radius * 0.12
+    ridge = box(ridge_lo, at + n * (h + 0.003) + side * radius * 0.12 + np.cross(n, side) * radius)
+    asm.add(name, label, [body, ridge], parent=parent, joint=JointType.CONTINUOUS,
+            pivot=at, axis=n, density=PLASTIC)  # fmt: skip
+
+
+def _button(asm, parent, name, centre_xz, y_face, size, travel=0.003) -> None:
+    """A push button in a collar on a front face at ``y = y_face``, pressing in along +Y."""
+    x, z = centre_xz
+    button, collar = push_button((x, y_face, z), -Y, size, travel)
+    asm.parts[parent].meshes += collar
+    asm.add(name, "button", button, parent=parent, joint=JointType.PRISMATIC,
+            pivot=(x, y_face, z), axis=Y, limits=(0.0, travel), density=PLASTIC)  # fmt: skip
+
+
+def _feet(width, depth, h=0.015) -> list:
+    return [cylinder((x, y, 0), (x, y, h), 0.02, 10)
+            for x in (-width / 2 + 0.05, width / 2 - 0.05)
+            for y in (-depth / 2 + 0.05, depth / 2 - 0.05)]  # fmt: skip
+
+
+# --- Refrigerator ----------------------------------------------------------------
+
+
+def refrigerator(rng: np.random.Generator, variant: str) -> Assembly:
+    """Fridges: 1-2 doors, top or bottom freezer, side-by-side, French doors."""
+    wide = variant in ("side_by_side", "french_door")
+    width = rng.uniform(0.8, 0.95) if wide else rng.uniform(0.55, 0.75)
+    depth, height = rng.uniform(0.6, 0.75), rng.uniform(1.5, 1.9)
+    style = _style(rng, rng.uniform(0.045, 0.07), rng.uniform(0.25, 0.6), handle="bar")
+    zb = 0.015
+    hinge = str(rng.choice(["door_left", "door_right"]))
+    cols, rows, kinds = [1.0], [[1.0]], [[hinge]]
+    f = rng.uniform(0.25, 0.34)
+    if variant == "top_freezer":
+        rows, kinds = [[1 - f, f]], [[hinge, hinge]]
+    elif variant == "bottom_freezer":
+        rows, kinds = [[f, 1 - f]], [["drawer", hinge]]
+    elif variant == "side_by_side":
+        s = rng.uniform(0.4, 0.48)
+        cols, rows, kinds = [s, 1 - s], [[1.0], [1.0]], [["door_left"], ["door_right"]]
+    elif variant == "french_door":
+        rows, kinds = [[f, 1 - f]], [["drawer", "door_pair"]]
+    body = carcass(-width / 2, width / 2, -depth / 2, depth / 2, zb, height, 0.04, cols, rows,
+                   back=0.04)  # fmt: skip
+    asm = Assembly()
+    asm.add("body", "body", [*body.meshes, *_feet(width, depth, zb)], density=SHEET)
+    fixed = []
+    for c, column in enumerate(body.cells):
+        for r, cell in enumerate(column):
+            fixed += fill_cell(asm, "body", f"c{c}r{r}", cell, kinds[c][r], style, rng)
+    asm.parts["body"].meshes += fixed
+    return asm
+
+
+# --- Dishwasher ------------------------------------------------------------------
+
+
+def _rack(x0, x1, y0, y1, z0, z1, rod=0.006, n=5) -> list:
+    """A wire basket: bottom frame, cross rods, corner posts and a top rim."""
+    r = rod
+    out = [
+        box((x0, y0, z0), (x1, y0 + r, z0 + r)),
+        box((x0, y1 - r, z0), (x1, y1, z0 + r)),
+        box((x0, y0 + r, z0), (x0 + r, y1 - r, z0 + r)),
+        box((x1 - r, y0 + r, z0), (x1, y1 - r, z0 + r)),
+    ]
+    for k in range(1, n):
+        x = x0 + (x1 - x0) * k / n
+        out.append(box((x - r / 2, y0 + r, z0), (x + r / 2, y1 - r, z0 + r * 0.8)))
+    for x in (x0, x1 - r):
+        for y in (y0, y1 - r):
+            out.append(box((x, y, z0 + r), (x + r, y + r, z1 - r)))
+    out += [
+        box((x0, y0, z1 - r), (x1, y0 + r, z1)),
+        box((x0, y1 - r, z1 - r), (x1, y1, z1)),
+        box((x0, y0 + r, z1 - r), (x0 + r, y1 - r, z1)),
+        box((x1 - r, y0 + r, z1 - r), (x1, y1 - r, z1)),
+    ]
+    return out
+
+
+def dishwasher(rng: np.random.Generator, variant: str) -> Assembly:
+    """Dishwashers: a bottom-hinged door over sliding racks, or two drawers."""
+    if variant == "compact":
+        width, depth, height = (
+            rng.uniform(0.42, 0.55),
+            rng.uniform(0.45, 0.5),
+            rng.uniform(0.43, 0.5),
+        )
+        kick = 0.02
+    else:
+        width, depth, height = (
+            rng.uniform(0.45, 0.6),
+            rng.uniform(0.55, 0.62),
+            rng.uniform(0.8, 0.87),
+        )
+        kick = rng.uniform(0.07, 0.11)
+    t = 0.02
+    rows = [[0.5, 0.5]] if variant == "double_drawer" else [[1.0]]
+    body = carcass(-width / 2, width / 2, -depth / 2, depth / 2, kick, height, t, [1.0], rows, t)
+    plinth = box((-width / 2 + t, -depth / 2 + 0.04, 0), (width / 2 - t, depth / 2, kick))
+    asm = Assembly()
+    asm.add("body", "body", [*body.meshes, plinth], density=SHEET)
+    handle = str(rng.choice(["bar", "recess"]))
+    style = _style(
+        rng, rng.uniform(0.04, 0.06), rng.uniform(0.25, 0.4), door=(80, 90), handle=handle
+    )
+    cell = body.cells[0][0]
+    if variant == "double_drawer":
+        for r, c in enumerate(body.cells[0]):
+            fill_cell(asm, "body", f"drawer_{r}", c, "drawer", style, rng)
+        return asm
+    g = style.gap
+    leaf = front_leaf(cell.fx0 + g, cell.fx1 - g, cell.fz0 + g, cell.fz1 - g,
+                      cell.y_front - g, style.thickness, "bottom", 0.004)  # fmt: skip
+    yf = cell.y_front - g - style.thickness
+    strip_z = cell.fz1 - g - 0.05
+    meshes = list(leaf.meshes)
+    if handle == "bar":
+        meshes += bar_handle((0, yf, strip_z - 0.04), -Y, X, style.handle_len, 0.025, 0.007)
+    else:  # a grip lip under the top edge
+        meshes.append(box((-0.12, yf - 0.02, strip_z - 0.01), (0.12, yf, strip_z)))
+    asm.add("door", "door", meshes, parent="body", joint=JointType.REVOLUTE, pivot=leaf.pivot,
+            axis=leaf.axis, limits=(0.0, style.door_max), density=SHEET)  # fmt: skip
+    for k in range(int(rng.integers(2, 5))):  # buttons on the top strip, depth 2
+        x = -width / 2 + 0.06 + k * 0.035
+        _button(asm, "door", f"door_button_{k}", (x, strip_z + 0.02), yf, (0.02, 0.012), 0.002)
+    n_racks = {"two_rack": 2, "three_rack": 3, "compact": 1}[variant]
+    h = cell.z1 - cell.z0
+    tops = {1: [0.8], 2: [0.42, 0.85], 3: [0.4, 0.78, 0.95]}[n_racks]
+    c = 0.012
+    x0, x1 = cell.x0 + c, cell.x1 - c
+    y0, y1 = cell.y_front + 0.02, cell.y_back - 0.03
+    runner = []
+    z_lo = cell.z0 + 0.02
+    for k, top in enumerate(tops):
+        z_hi = cell.z0 + h * top - 0.01
+        tray = k == 2
+        z0 = z_hi - 0.05 if tray else z_lo
+        rack = _rack(x0, x1, y0, y1, z0, z_hi, n=9 if tray else 6)
+        name = "cutlery_tray" if tray else f"rack_{k}"
+        asm.add(name, "rack", rack, parent="body", joint=JointType.PRISMATIC, axis=-Y,
+                limits=(0.0, rng.uniform(0.6, 0.8) * (y1 - y0)), density=STEEL)  # fmt: skip
+        # runners on both side walls, just under the rack's rim
+        for xa, xb in ((cell.x0, x0 - 0.002), (x1 + 0.002, cell.x1)):
+            runner.append(box((xa, y0, z0 - 0.012), (xb, y1, z0 - 0.004)))
+        z_lo = z_hi + 0.02
+    asm.parts["body"].meshes += runner
+    return asm
+
+
+# --- Oven ------------------------------------------------------------------------
+
+
+def _glass_door(asm, parent, name, cell, style, hinge="bottom", handle_at="top") -> str:
+    g = style.gap
+    x0, x1, z0, z1 = cell.fx0 + g, cell.fx1 - g, cell.fz0 + g, cell.fz1 - g
+    leaf = front_leaf(x0, x1, z0, z1, cell.y_front - g, style.thickness, hinge, 0.004)
+    yf = cell.y_front - g - style.thickness
+    m = 0.06
+    glass = box((x0 + m, yf - 0.002, z0 + m), (x1 - m, yf, z1 - m * 1.6))
+    meshes = [*leaf.meshes, glass]
+    if handle_at == "top":
+        meshes += bar_handle(((x0 + x1) / 2, yf, z1 - 0.035), -Y, X, 0.75 * (x1 - x0), 0.04, 0.009)
+    else:
+        hx = leaf.free_edge[0] + leaf.inward[0] * 0.035
+        meshes += bar_handle((hx, yf, (z0 + z1) / 2), -Y, Z, 0.6 * (z1 - z0), 0.035, 0.008)
+    asm.add(name, "door", meshes, parent=parent, joint=JointType.REVOLUTE, pivot=leaf.pivot,
+            axis=leaf.axis, limits=(0.0, style.door_max), density=SHEET)  # fmt: skip
+    return name
+
+
+def oven(rng: np.random.Generator, variant: str) -> Assembly:
+    """Ovens: bottom-hinged glass doors, continuous knobs, optional drawer or cooktop."""
+    width, depth = rng.uniform(0.5, 0.76), rng.uniform(0.55, 0.65)
+    height = {"single": (0.55, 0.62), "with_drawer": (0.75, 0.9), "double": (0.85, 1.0),
+              "range": (0.85, 0.92)}[variant]  # fmt: skip
+    height = rng.uniform(*height)
+    strip = rng.uniform(0.08, 0.12)
+    zb = 0.02 if variant in ("range", "with_drawer") else 0.0
+    rows = {"single": [1.0], "with_drawer": [0.22, 0.78], "double": [0.5, 0.5],
+            "range": [0.2, 0.8]}[variant]  # fmt: skip
+    h = height - strip
+    body = carcass(-width / 2, width / 2, -depth / 2, depth / 2, zb, h, 0.03, [1.0], [rows], 0.03)
+    panel = box((-width / 2, -depth / 2, h), (width / 2, depth / 2, height))
+    asm = Assembly()
+    meshes = [*body.meshes, panel]
+    if zb:
+        meshes += _feet(width, depth, zb)
+    if variant == "range":  # burners on the cooktop
+        for x in (-width / 4, width / 4):
+            for y in (-depth / 5, depth / 5):
+                meshes.append(
+                    cylinder((x, y, height), (x, y, height + 0.012), rng.uniform(0.04, 0.07))
+                )
+    asm.add("body", "body", meshes, density=SHEET)
+    style = _style(rng, rng.uniform(0.035, 0.05), 0.4, door=(80, 90))
+    cells = body.cells[0]
+    doors = cells[1:] if variant in ("with_drawer", "range") else cells
+    for k, cell in enumerate(doors):
+        _glass_door(asm, "body", f"door_{k}", cell, style)
+    if variant in ("with_drawer", "range"):
+        fill_cell(asm, "body", "drawer", cells[0], "drawer", style, rng)
+    n = int(rng.integers(2, 6))
+    r = rng.uniform(0.014, 0.022)
+    for k in range(n):
+        x = -width / 2 + width * (k + 0.5) / n
+        _dial(asm, "body", f"knob_{k}", (x, -depth / 2, h + strip / 2), r)
+    return asm
+
+
+# --- WashingMachine ------------------------------------------------------------------
+
+
+def washing_machine(rng: np.random.Generator, variant: str) -> Assembly:
+    """Washers: front loaders with a round door, top loaders with a lid; knobs."""
+    width, depth, height = rng.uniform(0.55, 0.62), rng.uniform(0.5, 0.65), rng.uniform(0.82, 0.9)
+    if variant.startswith("top"):
+        return _top_loader(rng, variant, width, depth, height)
+    strip = rng.uniform(0.1, 0.15) / height
+    left = rng.uniform(0.3, 0.4)
+    cols, rows = [left, 1 - left], [[1 - strip, strip]] * 2
+    body = carcass(
+        -width / 2, width / 2, -depth / 2, depth / 2, 0.02, height, 0.02, cols, rows, 0.02
+    )
+    asm = Assembly()
+    asm.add("body", "body", [*body.meshes, *_feet(width, depth, 0.02)], density=SHEET)
+    meshes = asm.parts["body"].meshes
+    style = _style(rng, 0.02, 0.1)
+    flat = FrontStyle(0.0, 0.02, 0.0, "bar", 0.1, 0.0, 0.5)
+    for c in range(2):
+        meshes += fill_cell(asm, "body", f"panel_{c}", body.cells[c][0], "panel", flat, rng)
+    yf = -depth / 2 - 0.02  # front face of the panels
+    if variant == "front_loader_drawer":
+        drawer_cell = body.cells[0][1]
+        rect = (drawer_cell.fx0 + 0.004, drawer_cell.fx1 - 0.004,
+                drawer_cell.fz0 + 0.004, drawer_cell.fz1 - 0.004)  # fmt: skip
+        drawer(asm, "body", "detergent_drawer", drawer_cell, rect, -depth / 2 - 0.004,
+               FrontStyle(0.004, 0.016, 0.0, "recess", 0.08, 0.0, 0.7), -depth / 2)  # fmt: skip
+    else:
+        meshes += fill_cell(asm, "body", "strip_l", body.cells[0][1], "panel", flat, rng)
+    meshes += fill_cell(asm, "body", "strip_r", body.cells[1][1], "panel", flat, rng)
+    # porthole: a gasket ring on the panel, the door ring and glass in front of it
+    z_top = body.cells[0][0].fz1
+    R = min(width * 0.36, (z_top - 0.02) * 0.4)
+    zc = 0.02 + (z_top - 0.02) * rng.uniform(0.48, 0.55)
+    gasket = ring((0, yf, zc), (0, yf - 0.008, zc), R * 0.8, R * 0.95, 28)
+    meshes.append(gasket)
+    g = style.gap
+    yb = yf - 0.008 - g
+    tr = rng.uniform(0.03, 0.05)
+    door_ring = ring((0, yb, zc), (0, yb - tr, zc), R * 0.72, R, 32)
+    glass = cylinder((0, yb + 0.01, zc), (0, yb - tr + 0.004, zc), R * 0.72, 32)
+    side = rng.choice([-1.0, 1.0])  # hinge on the left (-1) or right
+    grip = box(
+        (-side * R - 0.012, yb - tr - 0.015, zc - 0.04), (-side * R + 0.012, yb - tr, zc + 0.04)
+    )
+    u = X if side < 0 else -X  # from the hinge into the door
+    asm.add("door", "door", [door_ring, glass, grip], parent="body", joint=JointType.REVOLUTE,
+            pivot=(side * R, yb - tr, zc), axis=hinge_axis(u, -Y),
+            limits=(0.0, float(np.radians(rng.uniform(90, 120)))), density=GLASS)  # fmt: skip
+    zs = height - strip * height / 2
+    _dial(asm, "body", "program_knob", (width / 2 - 0.12, yf, zs), rng.uniform(0.025, 0.035))
+    for k in range(int(rng.integers(1, 5))):
+        _button(asm, "body", f"button_{k}", (width / 2 - 0.2 - 0.03 * k, zs), yf, (0.018, 0.012))
+    return asm
+
+
+def _top_loader(rng, variant, width, depth, height) -> Assembly:
+    t, deck = 0.02, 0.02
+    zd = height - deck  # underside of the deck
+    console_d, console_h = rng.uniform(0.08, 0.12), rng.uniform(0.1, 0.16)
+    yc = depth / 2 - console_d  # console front face
+    x0, x1, y0, y1 = -width / 2, width / 2, -depth / 2, depth / 2
+    hole = (x0 + 0.06, x1 - 0.06, y0 + 0.05, yc - 0.05)
+    meshes = [
+        box((x0, y0, 0.02), (x1, y1, 0.02 + t)),  # bottom
+        box((x0, y0, 0.02 + t), (x0 + t, y1, zd)),
+        box((x1 - t, y0, 0.02 + t), (x1, y1, zd)),
+        box((x0 + t, y0, 0.02 + t), (x1 - t, y0 + t, zd)),
+        box((x0 + t, y1 - t, 0.02 + t), (x1 - t, y1, zd)),
+        # deck around the opening
+        box((x0, y0, zd), (x1, hole[2], height)),
+        box((x0, hole[3], zd), (x1, y1, height)),
+        box((x0, hole[2], zd), (hole[0], hole[3], height)),
+        box((hole[1], hole[2], zd), (x1, hole[3], height)),
+        # tub rim under the opening
+        ring(
+            (0, (hole[2] + hole[3]) / 2, zd - 0.15),
+            (0, (hole[2] + hole[3]) / 2, zd - 0.002),
+            min(hole[1] - hole[0], hole[3] - hole[2]) / 2 - 0.01,
+            min(hole[1] - hole[0], hole[3] - hole[2]) / 2,
+            28,
+        ),
+        rounded_box((x0, yc, height), (x1, y1, height + console_h), 0.01),  # console
+        *_feet(width, depth, 0.02),
+    ]
+    asm = Assembly()
+    asm.add("body", "body", meshes, density=SHEET)
+    g, lt = rng.uniform(0.003, 0.006), rng.uniform(0.015, 0.03)
+    lx0, lx1, ly0, ly1 = x0 + 0.01, x1 - 0.01, y0 + 0.01, yc - g
+    lid = [rounded_box((lx0, ly0, height + g), (lx1, ly1, height + g + lt), 0.005)]
+    if variant == "top_loader_window":
+        lid = [
+            box((lx0, ly0, height + g), (lx1, ly0 + 0.06, height + g + lt)),
+            box((lx0, ly1 - 0.06, height + g), (lx1, ly1, height + g + lt)),
+            box((lx0, ly0 + 0.06, height + g), (lx0 + 0.06, ly1 - 0.06, height + g + lt)),
+            box((lx1 - 0.06, ly0 + 0.06, height + g), (lx1, ly1 - 0.06, height + g + lt)),
+            box((lx0 + 0.06, ly0 + 0.06, height + g + lt * 0.3),
+                (lx1 - 0.06, ly1 - 0.06, height + g + lt * 0.7)),
+        ]  # fmt: skip
+    lid.append(box((-0.06, ly0 - 0.012, height + g + lt * 0.3), (0.06, ly0, height + g + lt)))
+    asm.add("lid", "lid", lid, parent="body", joint=JointType.REVOLUTE,
+            pivot=(0, ly1, height + g + lt), axis=hinge_axis(-Y, Z),
+            limits=(0.0, float(np.radians(rng.uniform(75, 88)))), density=PLASTIC)  # fmt: skip
+    # dials on the console's top, clear of the lid at any angle
+    yk = (yc + y1) / 2
+    for k, x in enumerate(np.linspace(x0 + 0.1, x1 - 0.1, int(rng.integers(1, 4)))):
+        r = min(rng.uniform(0.02, 0.03), console_d / 2 - 0.012)
+        _dial(asm, "body", f"knob_{k}", (x, yk, height + console_h), r, normal=Z)
+    return asm
+
+
+# --- Microwave -----------------------------------------------------------------------
+
+
+def microwave(rng: np.random.Generator, variant: str) -> Assembly:
+    """Microwaves: side-hinged door (or a drawer), turntable, buttons or dials."""
+    width, depth, height = rng.uniform(0.45, 0.6), rng.uniform(0.35, 0.45), rng.uniform(0.26, 0.35)
+    panel = rng.uniform(0.22, 0.3)
+    t = 0.015
+    body = carcass(-width / 2, width / 2, -depth / 2, depth / 2, 0.01, height, t,
+                   [1 - panel, panel], [[1.0], [1.0]], t)  # fmt: skip
+    asm = Assembly()
+    flat = FrontStyle(0.0, 0.012, 0.0, "bar", 0.1, 0.0, 0.5)
+    meshes = [*body.meshes, *_feet(width, depth, 0.01)]
+    meshes += fill_cell(asm, "body", "panel", body.cells[1][0], "panel", flat, rng)
+    asm.add("body", "body", meshes, density=SHEET)
+    cavity = body.cells[0][0]
+    style = _style(rng, rng.uniform(0.02, 0.035), 0.18)
+    if variant == "drawer":
+        fill_cell(asm, "body", "drawer", cavity, "drawer", style, rng)
+    else:
+        _glass_door(asm, "body", "door", cavity, style, hinge="left", handle_at="side")
+    if variant in ("button_panel", "dial_panel"):
+        r = min(cavity.x1 - cavity.x0, cavity.y_back - cavity.y_front) * 0.45
+        c = ((cavity.x0 + cavity.x1) / 2, (cavity.y_front + cavity.y_back) / 2)
+        asm.parts["body"].meshes.append(cylinder((*c, cavity.z0), (*c, cavity.z0 + 0.01), 0.02, 12))
+        plate = lathe([(0, 0), (r, 0), (r, 0.006), (0, 0.006)], (*c, cavity.z0 + 0.01), Z, 32)
+        asm.add("turntable", "turntable", plate, parent="body", joint=JointType.CONTINUOUS,
+                pivot=(*c, cavity.z0 + 0.01), axis=Z, density=GLASS)  # fmt: skip
+    cell = body.cells[1][0]
+    yf = cell.y_front - 0.012
+    px = (cell.fx0 + cell.fx1) / 2
+    if variant == "dial_panel":
+        for k, z in enumerate(np.linspace(cell.z1 - 0.06, cell.z0 + 0.06, 2)):
+            _dial(asm, "body", f"dial_{k}", (px, yf, z), rng.uniform(0.018, 0.025), "dial")
+    else:
+        # a keypad of at most 4 x 2: PartNet microwaves have a door and a few buttons
+        rows, cols = int(rng.integers(2, 5)), int(rng.integers(1, 3))
+        pw = cell.fx1 - cell.fx0
+        bw = pw / cols * 0.7
+        for i in range(rows):
+            for j in range(cols):
+                x = cell.fx0 + pw * (j + 0.5) / cols
+                z = cell.z1 - 0.04 - i * 0.03
+                _button(asm, "body", f"button_{i}_{j}", (x, z), yf, (bw, 0.018))
+    return asm
+
+
+# --- Safe --------------------------------------------------------------------------
+
+
+def _lever(asm, parent, name, at, length, pointing) -> None:
+    """A lever handle on a front face (normal -Y) turning down about -Y."""
+    at, u = np.asarray(at, dtype=float), np.asarray(pointing, dtype=float)
+    hub = cylinder(at, at - Y * 0.03, 0.015, 16)
+    arm = box(at - Y * 0.022 - Z * 0.01, at - Y * 0.036 + Z * 0.01 + u * length)
+    asm.add(name, "handle", [hub, arm], parent=parent, joint=JointType.REVOLUTE, pivot=at,
+            axis=hinge_axis(u, -Z), limits=(0.0, float(np.radians(60))), density=STEEL)  # fmt: skip
+
+
+def safe(rng: np.random.Generator, variant: str) -> Assembly:
+    """Safes: a thick door with a continuous dial, a lever or wheel, or a keypad."""
+    width, depth, height = rng.uniform(0.35, 0.6), rng.uniform(0.35, 0.55), rng.uniform(0.3, 0.9)
+    wall = rng.uniform(0.035, 0.06)
+    body = carcass(-width / 2, width / 2, -depth / 2, depth / 2, 0.0, height, wall, [1.0], [[1.0]],
+                   wall)  # fmt: skip
+    asm = Assembly()
+    asm.add("body", "body", body.meshes, density=STEEL)
+    cell = body.cells[0][0]
+    g, dt = rng.uniform(0.002, 0.004), rng.uniform(0.05, 0.08)
+    hinge = str(rng.choice(["left", "right"]))
+    leaf = front_leaf(cell.fx0 + g, cell.fx1 - g, cell.fz0 + g, cell.fz1 - g, cell.y_front - g, dt,
+                      hinge, 0.006)  # fmt: skip
+    asm.add("door", "door", leaf.meshes, parent="body", joint=JointType.REVOLUTE, pivot=leaf.pivot,
+            axis=leaf.axis, limits=(0.0, float(np.radians(rng.uniform(80, 120)))),
+            density=STEEL)  # fmt: skip
+    yf = leaf.pivot[1]
+    zc = (cell.fz0 + cell.fz1) / 2
+    xc = (cell.fx0 + cell.fx1) / 2
+    to_free_edge = -leaf.inward
+    hd = cell.fz1 - cell.fz0  # door height: dial, keys and handle are sized to fit it
+    if variant == "keypad":
+        for i in range(4):
+            for j in range(3):
+                x = xc + (j - 1) * 0.022 + to_free_edge[0] * 0.02
+                _button(
+                    asm, "door", f"key_{i}_{j}", (x, zc + 0.075 - i * 0.022), yf, (0.016, 0.016)
+                )
+    else:
+        r_dial = min(rng.uniform(0.03, 0.045), 0.12 * hd)
+        _dial(asm, "door", "dial", (xc, yf, zc + 0.25 * hd), r_dial, "dial")
+    handle_at = (xc, yf, zc - 0.2 * hd)
+    if variant == "wheel":
+        at, spoke = np.asarray(handle_at), min(0.09, 0.2 * hd)
+        spokes = [cylinder(at, at - Y * 0.05, 0.02, 16)]
+        for a in np.linspace(0, 2 * np.pi, 4, endpoint=False):
+            d = np.array([np.cos(a), 0.0, np.sin(a)])
+            spokes.append(cylinder(at - Y * 0.04, at - Y * 0.04 + d * spoke, 0.007, 8))
+            spokes.append(
+                box(at - Y * 0.03 + d * spoke - 0.012, at - Y * 0.054 + d * spoke + 0.012)
+            )
+        asm.add("wheel", "handle", spokes, parent="door", joint=JointType.CONTINUOUS, pivot=at,
+                axis=-Y, density=STEEL)  # fmt: skip
+    else:
+        _lever(asm, "door", "lever", handle_at, rng.uniform(0.08, 0.12), to_free_edge)
+    if variant == "dial_drawer":
+        style = FrontStyle(g, 0.015, 0.0, "recess", 0.1, 0.0, 0.7)
+        asm.parts["body"].meshes += inner_drawer(asm, "body", "inner_drawer", cell, style)
+    return asm

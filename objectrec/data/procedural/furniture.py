@@ -1,0 +1,213 @@
+"""StorageFurniture and Table: carcasses with doors and drawers, legs, tops."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .cabinetry import carcass, fill_cell, random_style
+from .parts import WOOD, Assembly, box, cylinder, rounded_box
+
+__all__ = ["STORAGE_VARIANTS", "TABLE_VARIANTS", "storage_furniture", "table"]
+
+STORAGE_VARIANTS = (
+    "drawer_chest",
+    "door_cabinet",
+    "doors_over_drawers",
+    "sideboard",
+    "wardrobe",
+    "hutch",
+)
+TABLE_VARIANTS = ("apron", "pedestal", "door_pedestal", "side_table")
+OPEN_TOP_VARIANTS = ("door_cabinet", "doors_over_drawers", "sideboard")
+"""StorageFurniture variants that may be open-topped base units (no top slab, no top panel)."""
+
+
+def _legs(rng, x0, x1, y0, y1, z1, size, round_legs: bool, inset=0.0) -> list:
+    """Four legs under the rectangle x0..x1, y0..y1, from the floor to ``z1``."""
+    out = []
+    for x in (x0 + inset, x1 - inset - size):
+        for y in (y0 + inset, y1 - inset - size):
+            if round_legs:
+                c = (x + size / 2, y + size / 2)
+                out.append(cylinder((*c, 0.0), (*c, z1), size / 2, sections=12))
+            else:
+                out.append(box((x, y, 0.0), (x + size, y + size, z1)))
+    return out
+
+
+def _base(rng, width, depth) -> tuple[list, float]:
+    """Plinth, legs or nothing under a carcass; returns meshes and its height."""
+    kind = rng.choice(["plinth", "legs", "none"])
+    if kind == "plinth":
+        h, s = rng.uniform(0.05, 0.12), rng.uniform(0.02, 0.05)
+        return [box((-width / 2 + s, -depth / 2 + s, 0), (width / 2 - s, depth / 2, h))], h
+    if kind == "legs":
+        h, size = rng.uniform(0.08, 0.25), rng.uniform(0.03, 0.05)
+        legs = _legs(rng, -width / 2, width / 2, -depth / 2, depth / 2, h, size, rng.random() < 0.5,
+                     inset=rng.uniform(0.0, 0.04))  # fmt: skip
+        return legs, h
+    return [], 0.0
+
+
+def _top(rng, width, depth, height) -> tuple[list, float]:
+    """An overhanging top slab ending at ``height``, or none; returns its thickness."""
+    if rng.random() < 0.5:
+        return [], 0.0
+    t, o = rng.uniform(0.018, 0.04), rng.uniform(0.01, 0.04)
+    lo, hi = (-width / 2 - o, -depth / 2 - o, height - t), (width / 2 + o, depth / 2, height)
+    return [rounded_box(lo, hi, 0.005)], t
+
+
+def _storage_layout(rng, variant: str, width: float):
+    """Columns, rows and cell kinds of one StorageFurniture variant."""
+    door = "door_pair" if width > 0.6 else str(rng.choice(["door_left", "door_right"]))
+    if variant == "drawer_chest":
+        ncol = 2 if width > 0.8 and rng.random() < 0.5 else 1
+        n = int(rng.integers(3, 7 - ncol))
+        rows = [list(np.linspace(1.3, 0.8, n) / np.linspace(1.3, 0.8, n).sum())] * ncol
+        return [1 / ncol] * ncol, rows, [["drawer"] * n] * ncol
+    if variant == "door_cabinet":
+        n = int(rng.integers(1, 3))
+        return [1.0], [[1 / n] * n], [[door] * n]
+    if variant == "doors_over_drawers":
+        k = int(rng.integers(1, 4))
+        dh = rng.uniform(0.12, 0.2)
+        rows = [dh] * k + [1 - dh * k]
+        kinds = ["drawer"] * k + [door]
+        if rng.random() < 0.4:  # kitchen base unit: drawer above the door
+            rows, kinds = rows[::-1], kinds[::-1]
+        return [1.0], [rows], [kinds]
+    if variant == "sideboard":
+        ncol = int(rng.integers(2, 5))
+        cols, rows, kinds = [1 / ncol] * ncol, [], []
+        for _ in range(ncol):
+            choice = rng.choice(["drawers", "door", "door_pair"])
+            if choice == "drawers":
+                n = int(rng.integers(2, 4))
+                rows.append([1 / n] * n)
+                kinds.append(["drawer"] * n)
+            else:
+                single = str(rng.choice(["door_left", "door_right"]))
+                rows.append([1.0])
+                kinds.append([single if choice == "door" or width / ncol < 0.5 else "door_pair"])
+        return cols, rows, kinds
+    if variant == "wardrobe":
+        ncol = 2 if width > 1.1 else 1
+        dh = rng.uniform(0.12, 0.2)
+        tall = [f"{door}_inner_drawer" if rng.random() < 0.5 else door]
+        if ncol == 2:
+            tall = [f"{s}_inner_drawer" if rng.random() < 0.5 else s
+                    for s in ("door_left", "door_right")]  # fmt: skip
+        return (
+            [1 / ncol] * ncol,
+            [[dh, 1 - dh]] * ncol,
+            [["drawer", tall[c]] for c in range(ncol)],
+        )
+    if variant == "hutch":
+        low = rng.uniform(0.35, 0.5)
+        return [1.0], [[low, 1 - low]], [[door, "shelves"]]
+    raise AssertionError(variant)
+
+
+_STORAGE_SIZE = {  # width, depth, height ranges (m)
+    "drawer_chest": ((0.45, 1.2), (0.38, 0.55), (0.6, 1.3)),
+    "door_cabinet": ((0.4, 1.0), (0.3, 0.6), (0.5, 1.2)),
+    "doors_over_drawers": ((0.4, 1.0), (0.45, 0.6), (0.75, 1.4)),
+    "sideboard": ((1.1, 2.0), (0.38, 0.5), (0.65, 0.9)),
+    "wardrobe": ((0.7, 1.6), (0.5, 0.65), (1.7, 2.2)),
+    "hutch": ((0.6, 1.2), (0.3, 0.45), (1.4, 2.0)),
+}
+
+
+def storage_furniture(rng: np.random.Generator, variant: str) -> Assembly:
+    """Cabinets, chests, sideboards and wardrobes of doors, drawers and shelves."""
+    (w0, w1), (d0, d1), (h0, h1) = _STORAGE_SIZE[variant]
+    width, depth, height = rng.uniform(w0, w1), rng.uniform(d0, d1), rng.uniform(h0, h1)
+    style = random_style(rng)
+    base, zb = _base(rng, width, depth)
+    top, tt = _top(rng, width, depth, height)
+    cols, rows, kinds = _storage_layout(rng, variant, width)
+    t = rng.uniform(0.016, 0.025)
+    yf, yb = -depth / 2, depth / 2
+    # a kitchen base unit without its worktop: no top panel, the inside shows from above
+    open_top = not tt and variant in OPEN_TOP_VARIANTS and rng.random() < 0.4
+    body = carcass(-width / 2, width / 2, yf, yb, zb, height - tt, t, cols, rows, open_top=open_top)
+    asm = Assembly()
+    fixed = []
+    # the body goes first (the root); cells add fixed parts (shelves) to it
+    asm.add("body", "body", [*body.meshes, *base, *top], density=WOOD)
+    for c, column in enumerate(body.cells):
+        for r, cell in enumerate(column):
+            fixed += fill_cell(asm, "body", f"c{c}r{r}", cell, kinds[c][r], style, rng)
+    asm.parts["body"].meshes += fixed
+    return asm
+
+
+def _apron(rng, asm, x0, x1, yf, yb, z0, z1, n_drawers: int, style) -> list:
+    """A drawer housing under a table top: a shallow carcass, ``n_drawers`` openings."""
+    n_cells = max(n_drawers, 1)
+    cols, rows = [1 / n_cells] * n_cells, [[1.0]] * n_cells
+    housing = carcass(x0, x1, yf, yb, z0, z1, 0.018, cols, rows)
+    fixed = list(housing.meshes)
+    for c, column in enumerate(housing.cells):
+        kind = "drawer" if c < n_drawers else "panel"
+        fixed += fill_cell(asm, "body", f"drawer_{c}", column[0], kind, style, rng)
+    return fixed
+
+
+def table(rng: np.random.Generator, variant: str) -> Assembly:
+    """Tables and desks: a top on legs or pedestals, 0-4 drawers, optional doors."""
+    small = variant == "side_table"
+    width = rng.uniform(0.4, 0.65) if small else rng.uniform(0.9, 1.8)
+    depth = rng.uniform(0.35, 0.5) if small else rng.uniform(0.5, 0.85)
+    height = rng.uniform(0.5, 0.7) if small else rng.uniform(0.7, 0.77)
+    tt, over = rng.uniform(0.02, 0.045), rng.uniform(0.0, 0.05)
+    style = random_style(rng, handles=("bar", "knob", "tab"))
+    leg = rng.uniform(0.035, 0.06)
+    round_legs = rng.random() < 0.4
+    zt = height - tt  # underside of the top
+    top = rounded_box((-width / 2, -depth / 2, zt), (width / 2, depth / 2, height), 0.006)
+    x0, x1 = -width / 2 + over, width / 2 - over
+    # legs' front faces flush with the drawer fronts
+    y0 = -depth / 2 + over
+    y1 = depth / 2 - over
+    fixed = [top]
+    asm = Assembly()
+    asm.add("body", "body", [top], density=WOOD)
+    front = style.gap + style.thickness
+    apron_h = rng.uniform(0.1, 0.16)
+    if variant in ("apron", "side_table"):
+        fixed += _legs(rng, x0, x1, y0, y1, zt, leg, round_legs)
+        n = int(rng.choice([1, 1, 2, 2, 3, 4])) if not small else 1
+        fixed += _apron(rng, asm, x0 + leg, x1 - leg, y0 + front, y1, zt - apron_h, zt, n, style)
+        if small and rng.random() < 0.7:  # a lower shelf between the legs
+            zs = rng.uniform(0.1, 0.25)
+            fixed.append(box((x0 + leg, y0 + leg, zs), (x1 - leg, y1 - leg, zs + 0.018)))
+    else:
+        side = rng.choice([-1.0, 1.0])
+        pw = rng.uniform(0.36, 0.46)
+        px0, px1 = (x0, x0 + pw) if side < 0 else (x1 - pw, x1)
+        if variant == "pedestal":
+            n = int(rng.integers(2, 5))
+            rows, kinds = [[1 / n] * n], [["drawer"] * n]
+        else:
+            hinge = "door_left" if side > 0 else "door_right"
+            dh = rng.uniform(0.15, 0.25)
+            rows, kinds = [[1 - dh, dh]], [[hinge, "drawer"]]
+            if rng.random() < 0.3:  # a door alone, floor to top: a table with no drawer
+                rows, kinds = [[1.0]], [[hinge]]
+        ped = carcass(px0, px1, y0 + front, y1, 0.0, zt, 0.018, [1.0], rows)
+        fixed += ped.meshes
+        for r, cell in enumerate(ped.cells[0]):
+            fixed += fill_cell(asm, "body", f"ped_{r}", cell, kinds[0][r], style, rng)
+        # legs on the free side
+        lx = x1 - leg if side < 0 else x0
+        for y in (y0, y1 - leg):
+            fixed.append(box((lx, y, 0.0), (lx + leg, y + leg, zt)))
+        gx0, gx1 = (px1, lx) if side < 0 else (lx + leg, px0)
+        if rng.random() < 0.6:  # a centre drawer between pedestal and legs
+            fixed += _apron(rng, asm, gx0, gx1, y0 + front, y1, zt - apron_h * 0.8, zt, 1, style)
+        else:  # a back rail
+            fixed.append(box((gx0, y1 - 0.02, zt - apron_h), (gx1, y1, zt)))
+    asm.parts["body"].meshes = fixed
+    return asm

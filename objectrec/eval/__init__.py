@@ -1,0 +1,54 @@
+"""objectrec.eval: the paper's evaluation protocol (Sec. 4.1) as a library and a CLI.
+
+Score one prediction with :func:`evaluate_object`; a reconstructor on a
+dataset with :func:`evaluate_dataset`, and write the run's files with
+:func:`write_report`. ``objectrec eval`` wraps all three (docs/eval.md).
+"""
+
+from .baselines import FrontPanelBaseline, OracleBaseline, RigidBaseline
+from .datasets import Dataset, DatasetError, make_sample, open_dataset
+from .geometry import chamfer_fscore, geometry_scores, motion_states
+from .kinematic import axis_error, line_distance
+from .matching import POINT_LABELS_KEY, LabelError, Matching, iou_matrix, match_parts
+from .metrics import EvalConfig, ObjectMetrics, PartScore, evaluate_object
+from .parts import Part, object_parts
+from .registry import available, create, register
+from .report import summarize, write_report
+from .runner import ObjectResult, evaluate_dataset, evaluate_sample
+from .samples import EvalSample, observe
+
+__all__ = [
+    "POINT_LABELS_KEY",
+    "Dataset",
+    "DatasetError",
+    "EvalConfig",
+    "EvalSample",
+    "FrontPanelBaseline",
+    "LabelError",
+    "Matching",
+    "ObjectMetrics",
+    "ObjectResult",
+    "OracleBaseline",
+    "Part",
+    "PartScore",
+    "RigidBaseline",
+    "available",
+    "axis_error",
+    "chamfer_fscore",
+    "create",
+    "evaluate_dataset",
+    "evaluate_object",
+    "evaluate_sample",
+    "geometry_scores",
+    "iou_matrix",
+    "line_distance",
+    "make_sample",
+    "match_parts",
+    "motion_states",
+    "object_parts",
+    "observe",
+    "open_dataset",
+    "register",
+    "summarize",
+    "write_report",
+]

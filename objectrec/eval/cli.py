@@ -1,0 +1,169 @@
+"""``objectrec eval``: score a reconstructor on a dataset, the paper's way.
+
+    objectrec eval --reconstructor rigid --dataset procedural:test \\
+        --per-category 2 --out runs/rigid
+
+writes ``metrics.json``, ``table.md``, ``objects.csv``, ``categories.png`` and
+``errors.png`` under ``--out`` (see docs/eval.md).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import sys
+import time
+from pathlib import Path
+
+from . import registry
+from .datasets import DatasetError, open_dataset
+from .metrics import EvalConfig
+from .report import write_report
+from .runner import evaluate_dataset
+from .samples import DEFAULT_OBSERVATION_POINTS
+
+log = logging.getLogger("objectrec.eval")
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog="objectrec eval", description="Evaluate a reconstructor (paper Sec. 4.1 protocol)."
+    )
+    p.add_argument(
+        "-r",
+        "--reconstructor",
+        required=True,
+        help=f"registered name ({', '.join(registry.available())}) or module:factory",
+    )
+    p.add_argument(
+        "-O",
+        "--option",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="keyword option for the reconstructor's factory (repeatable; VALUE read as JSON "
+        "when it parses, e.g. 3, 0.5, true, else as a string)",
+    )
+    p.add_argument(
+        "-d",
+        "--dataset",
+        required=True,
+        help="examples | procedural:SPLIT | partnet:DIR | DIR (PartNet-Mobility folders)",
+    )
+    p.add_argument("-o", "--out", required=True, type=Path, help="output folder")
+    p.add_argument("--limit", type=int, default=None, help="evaluate the first N objects only")
+    p.add_argument(
+        "--per-category", type=int, default=None, help="procedural splits: N objects per category"
+    )
+    p.add_argument("--workers", type=int, default=1, help="worker processes (default 1)")
+    p.add_argument(
+        "--points", type=int, default=EvalConfig.points, help="surface points per state for CD/F"
+    )
+    p.add_argument("--states", type=int, default=EvalConfig.n_states, help="articulation states")
+    p.add_argument(
+        "--obs-points",
+        type=int,
+        default=DEFAULT_OBSERVATION_POINTS,
+        help="labelled observation points per object (part masks)",
+    )
+    p.add_argument(
+        "--plain",
+        action="store_true",
+        help="observe the true link surfaces instead of the fused single surface",
+    )
+    p.add_argument("--no-merge-fixed", action="store_true", help="score every link as a part")
+    p.add_argument("--seed", type=int, default=0, help="seed of every sampling")
+    p.add_argument("-v", "--verbose", action="count", default=0)
+    return p
+
+
+def _options(pairs: list[str]) -> dict:
+    options = {}
+    for pair in pairs:
+        key, sep, value = pair.partition("=")
+        if not sep or not key.isidentifier():
+            raise ValueError(f"--option {pair!r}: expected KEY=VALUE, KEY a Python identifier")
+        try:
+            options[key] = json.loads(value)
+        except ValueError:
+            options[key] = value
+    return options
+
+
+def main(argv: list[str]) -> int:
+    args = _parser().parse_args(argv)
+    logging.basicConfig(
+        level=logging.WARNING - 10 * min(args.verbose, 2),
+        format="%(levelname)s %(name)s: %(message)s",
+    )
+    try:
+        options = _options(args.option)
+        reconstructor = registry.create(args.reconstructor, **options)
+    except (ValueError, registry.UnknownReconstructor) as e:
+        sys.stderr.write(f"objectrec eval: {e}\n")
+        return 2
+    try:
+        dataset = open_dataset(
+            args.dataset,
+            per_category=args.per_category,
+            fused=not args.plain,
+            points=args.obs_points,
+            seed=args.seed,
+        ).head(args.limit)
+    except DatasetError as e:
+        sys.stderr.write(f"objectrec eval: {e}\n")
+        return 2
+    if len(dataset) == 0:
+        sys.stderr.write(f"objectrec eval: {args.dataset}: no objects\n")
+        return 2
+    config = EvalConfig(
+        n_states=args.states,
+        points=args.points,
+        merge_fixed=not args.no_merge_fixed,
+        seed=args.seed,
+    )
+
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TimeRemainingColumn
+
+    t0 = time.perf_counter()
+    with Progress(
+        "[progress.description]{task.description}",
+        BarColumn(),
+        MofNCompleteColumn(),
+        TimeRemainingColumn(),
+        transient=False,
+    ) as bar:
+        task = bar.add_task(f"{reconstructor.name} on {args.dataset}", total=len(dataset))
+
+        def progress(done: int, total: int, result) -> None:
+            bar.update(task, completed=done, description=f"{reconstructor.name}: {result.name}")
+
+        results = evaluate_dataset(
+            reconstructor, dataset, config=config, workers=args.workers, progress=progress
+        )
+    wall = time.perf_counter() - t0
+    meta = {
+        "reconstructor": reconstructor.name,
+        "reconstructor_spec": args.reconstructor,
+        "reconstructor_options": options,
+        "dataset": args.dataset,
+        "objects": len(dataset),
+        "workers": args.workers,
+        "wall_seconds": wall,
+        "observation": "plain" if args.plain else "fused",
+        "observation_points": args.obs_points,
+        "config": {k: getattr(config, k) for k in config.__dataclass_fields__},
+    }
+    summary = write_report(
+        args.out, results, meta=meta, title=f"{reconstructor.name} on {args.dataset}"
+    )
+    o = summary["overall"]
+    sys.stdout.write(
+        f"{reconstructor.name} on {args.dataset}: {o['objects']} objects ({o['failed']} failed) "
+        f"in {wall:.1f} s; CD {o['cd']:.4f}, F {o['fscore']:.3f}, type acc "
+        f"{o['type_acc']:.3f}, axis {o['axis_err']:.3f} rad, pivot {o['pivot_err']:.3f}, "
+        f"mIoU {o['miou']:.3f}\nwrote {args.out}/metrics.json, table.md, objects.csv, "
+        "categories.png, errors.png\n"
+    )
+    return 1 if o["failed"] == o["objects"] else 0

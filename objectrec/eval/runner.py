@@ -1,0 +1,132 @@
+"""Run a reconstructor over a dataset and score every object.
+
+:func:`evaluate_dataset` is the library entry point: no printing, no progress
+bar; it calls ``progress(done, total, result)`` after each object. With
+``workers > 1`` objects are spread over processes (the dataset and the
+reconstructor are pickled to them; each worker builds its own samples).
+Results come back in dataset order whatever the number of workers, and are
+the same for any number of workers (every sampling is seeded).
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import time
+from collections.abc import Callable
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import dataclass
+
+from assetio import ArticulatedObject, AssetError
+from objectrec.protocol import ReconstructionError, Reconstructor
+
+from .datasets import Dataset
+from .matching import LabelError
+from .metrics import EvalConfig, ObjectMetrics, evaluate_object
+from .samples import EvalSample
+
+__all__ = ["ObjectResult", "evaluate_dataset", "evaluate_sample", "reconstruct_sample"]
+
+log = logging.getLogger(__name__)
+
+Progress = Callable[[int, int, "ObjectResult"], None]
+
+
+@dataclass(frozen=True)
+class ObjectResult:
+    """The outcome for one object.
+
+    Attributes:
+        name, category: the sample's.
+        seconds: wall time of ``reconstruct`` alone (the paper's s/object).
+        eval_seconds: wall time of scoring it.
+        metrics: the scores, or None when it failed.
+        error: why it failed (the reconstructor or the scoring raised), or None.
+    """
+
+    name: str
+    category: str | None
+    seconds: float
+    eval_seconds: float
+    metrics: ObjectMetrics | None
+    error: str | None = None
+
+    @property
+    def ok(self) -> bool:
+        return self.metrics is not None
+
+
+def reconstruct_sample(reconstructor: Reconstructor, sample: EvalSample) -> ArticulatedObject:
+    """``reconstructor`` on the sample's mesh; the truth goes along only if it asks for it."""
+    if getattr(reconstructor, "needs_ground_truth", False):
+        return reconstructor.reconstruct(
+            sample.mesh.copy(), category=sample.category, ground_truth=sample
+        )
+    return reconstructor.reconstruct(sample.mesh.copy(), category=sample.category)
+
+
+def evaluate_sample(
+    reconstructor: Reconstructor, sample: EvalSample, config: EvalConfig | None = None
+) -> ObjectResult:
+    """Reconstruct and score one sample; failures are recorded, not raised."""
+    config = config or EvalConfig()
+    t0 = time.perf_counter()
+    try:
+        pred = reconstruct_sample(reconstructor, sample)
+    except (ReconstructionError, AssetError) as e:
+        log.warning("%s: %s failed: %s", sample.name, reconstructor.name, e)
+        return ObjectResult(
+            sample.name, sample.category, time.perf_counter() - t0, 0.0, None, str(e)
+        )
+    seconds = time.perf_counter() - t0
+    t1 = time.perf_counter()
+    try:
+        metrics = evaluate_object(pred, sample.gt, sample.points, sample.labels, config)
+    except (LabelError, AssetError) as e:
+        log.warning("%s: cannot score the prediction: %s", sample.name, e)
+        return ObjectResult(
+            sample.name, sample.category, seconds, time.perf_counter() - t1, None, str(e)
+        )
+    return ObjectResult(sample.name, sample.category, seconds, time.perf_counter() - t1, metrics)
+
+
+def _run_one(
+    reconstructor: Reconstructor, dataset: Dataset, i: int, config: EvalConfig
+) -> ObjectResult:
+    try:
+        sample = dataset.load(i)
+    except Exception as e:  # a broken dataset item must not end a long run
+        name, category = dataset.keys[i][:2]
+        log.warning("%s: cannot load: %s", name, e)
+        return ObjectResult(name, category, math.nan, 0.0, None, f"load: {e}")
+    return evaluate_sample(reconstructor, sample, config)
+
+
+def evaluate_dataset(
+    reconstructor: Reconstructor,
+    dataset: Dataset,
+    *,
+    config: EvalConfig | None = None,
+    workers: int = 1,
+    progress: Progress | None = None,
+) -> list[ObjectResult]:
+    """Every object of ``dataset`` reconstructed and scored, in dataset order."""
+    config = config or EvalConfig()
+    total = len(dataset)
+    results: list[ObjectResult | None] = [None] * total
+    if workers <= 1 or total <= 1:
+        for i in range(total):
+            results[i] = _run_one(reconstructor, dataset, i, config)
+            if progress is not None:
+                progress(i + 1, total, results[i])
+        return results  # type: ignore[return-value]
+    with ProcessPoolExecutor(max_workers=workers) as pool:
+        futures = {
+            pool.submit(_run_one, reconstructor, dataset, i, config): i for i in range(total)
+        }
+        for done, future in enumerate(as_completed(futures), start=1):
+            i = futures[future]
+            results[i] = future.result()
+            if progress is not None:
+                progress(done, total, results[i])
+    return results  # type: ignore[return-value]

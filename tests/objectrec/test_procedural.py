@@ -1,0 +1,268 @@
+"""objectrec.data.procedural: every category and variant builds a valid, normalised,
+labelled object whose moving parts neither start inside nor open into the body."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import trimesh
+
+from assetio import JointType
+from assetio.kinematics import articulate, forward_kinematics, link_meshes
+from objectrec.data import procedural
+
+ALL = [(c, v) for c in procedural.CATEGORIES for v in procedural.variants(c)]
+
+DEEP_M = 0.002
+"""A sample point more than this far (real metres) inside another part is a collision;
+the generators leave gaps of 2-6 mm, so touching surfaces stay below it."""
+
+_PROBES = np.vstack([np.zeros(3), np.eye(3), -np.eye(3)])
+
+
+class _Solid:
+    """A link's mesh as closed pieces (in the link frame), to ask how deep points are."""
+
+    def __init__(self, mesh: trimesh.Trimesh):
+        self.pieces = []
+        for piece in mesh.split(only_watertight=False):
+            hull = piece.convex_hull
+            convex = piece.is_volume and piece.volume > 0.98 * hull.volume
+            offsets = np.einsum("fk,fk->f", hull.face_normals, hull.triangles[:, 0])
+            self.pieces.append((piece.bounds, convex, hull.face_normals, offsets, piece))
+
+    def deep_inside(self, points: np.ndarray, tol: float) -> bool:
+        """Whether any point lies deeper than ``tol`` inside a piece."""
+        for (lo, hi), convex, normals, offsets, piece in self.pieces:
+            near = np.all((points > lo + tol) & (points < hi - tol), axis=1)
+            if not near.any():
+                continue
+            p = points[near]
+            if convex:  # a point inside every face plane, by more than tol
+                if ((p @ normals.T - offsets).max(axis=1) < -tol).any():
+                    return True
+            else:  # concave (a rim, a tub): the point and six probes around it all inside
+                probes = (p[:, None, :] + tol * _PROBES[None]).reshape(-1, 3)
+                if piece.contains(probes).reshape(len(p), -1).all(axis=1).any():
+                    return True
+        return False
+
+
+def _subtree(obj, link: str) -> set[str]:
+    names, frontier = {link}, [link]
+    while frontier:
+        parent = frontier.pop()
+        for j in obj.joints:
+            if j.parent == parent:
+                names.add(j.child)
+                frontier.append(j.child)
+    return names
+
+
+def _ancestors(obj, link: str) -> list[str]:
+    out = []
+    joint = obj.parent_joint(link)
+    while joint is not None:
+        out.append(joint.parent)
+        joint = obj.parent_joint(joint.parent)
+    return out
+
+
+def _collisions(obj, solids, joint, q, against) -> list[str]:
+    """Links in ``against`` that the subtree moved by ``joint`` reaches into at ``q``."""
+    moving = _subtree(obj, joint.child)
+    config = {joint.name: q} if q else None
+    meshes = link_meshes(obj, config)
+    parts = [meshes[n] for n in moving if n in meshes]
+    if not parts:
+        return []
+    points = trimesh.sample.sample_surface(trimesh.util.concatenate(parts), 200, seed=0)[0]
+    poses = forward_kinematics(obj, config)
+    tol = DEEP_M / obj.metadata["scale_m"]
+    hits = []
+    for name in against:
+        if name in solids:
+            T = np.linalg.inv(poses[name])
+            if solids[name].deep_inside(points @ T[:3, :3].T + T[:3, 3], tol):
+                hits.append(name)
+    return hits
+
+
+@pytest.fixture(scope="module")
+def objects():
+    return {(c, v): procedural.generate(c, 3, v) for c, v in ALL}
+
+
+def test_registry_lists_enough_categories_and_variants():
+    assert len(procedural.CATEGORIES) >= 20
+    for category in procedural.CATEGORIES:
+        names = procedural.variants(category)
+        assert len(names) >= 3, category
+        held = procedural.HELD_OUT_VARIANTS[category]
+        assert held and set(held) <= set(names)
+        assert procedural.training_variants(category) == tuple(v for v in names if v not in held)
+
+
+def test_unknown_category_and_variant_are_named():
+    with pytest.raises(ValueError, match=r"unknown category 'Spaceship'.*StorageFurniture"):
+        procedural.generate("Spaceship", 0)
+    with pytest.raises(ValueError, match=r"Laptop: unknown variant 'tablet'.*closed"):
+        procedural.generate("Laptop", 0, "tablet")
+
+
+@pytest.mark.parametrize("category", procedural.CATEGORIES)
+def test_same_seed_same_object_different_seeds_differ(category):
+    a, b = procedural.generate(category, 11), procedural.generate(category, 11)
+    assert a.isclose(b)
+    assert a.metadata["variant"] == b.metadata["variant"]
+    variant = a.metadata["variant"]
+    assert procedural.generate(category, 11, variant).isclose(a)  # the picked variant
+    assert not procedural.generate(category, 12, variant).isclose(a)
+
+
+@pytest.mark.parametrize(("category", "variant"), ALL)
+def test_object_is_canonical_labelled_and_valid(objects, category, variant):
+    obj = objects[category, variant]
+    assert obj.category == category
+    assert obj.metadata["variant"] == variant and obj.metadata["seed"] == 3
+    lo, hi = articulate(obj).bounds
+    assert max(hi - lo) == pytest.approx(1.0, abs=1e-6)
+    np.testing.assert_allclose((lo + hi) / 2, 0.0, atol=1e-6)
+    size = np.asarray(obj.metadata["size_m"])
+    np.testing.assert_allclose(size / size.max(), hi - lo, atol=1e-6)
+    assert 0.05 < size.max() < 3.0  # realistic metres
+    assert all(isinstance(link.label, str) and link.label for link in obj.links)
+    assert obj.is_articulated
+    for joint in obj.movable_joints:
+        if joint.type.limited:
+            lower, upper = joint.limits
+            assert lower <= 0.0 <= upper and upper > lower, joint.name
+        else:
+            assert joint.limits is None
+    assert sum(len(link.mesh.faces) for link in obj.links if link.mesh is not None) < 20_000
+
+
+@pytest.mark.parametrize(("category", "variant"), ALL)
+def test_moving_parts_clear_the_body_at_rest_and_when_open(objects, category, variant):
+    obj = objects[category, variant]
+    solids = {lk.name: _Solid(lk.mesh) for lk in obj.links if lk.mesh is not None}
+    for joint in obj.movable_joints:
+        others = [lk.name for lk in obj.links if lk.name not in _subtree(obj, joint.child)]
+        assert _collisions(obj, solids, joint, 0.0, others) == [], f"{joint.name} at rest"
+        if joint.type.limited and joint.limits[1] > 0:
+            upper, ancestors = joint.limits[1], _ancestors(obj, joint.child)
+            hit = _collisions(obj, solids, joint, upper, ancestors)
+            assert hit == [], f"{joint.name} at its upper limit"
+
+
+def test_hinged_doors_open_outwards():
+    """A front door turned by its upper limit moves towards -Y (out of the body)."""
+    obj = procedural.generate("StorageFurniture", 5, "door_cabinet")
+    for joint in obj.movable_joints:
+        if obj.link(joint.child).label != "door":
+            continue
+        rest = link_meshes(obj)[joint.child].centroid
+        opened = link_meshes(obj, {joint.name: joint.limits[1]})[joint.child].centroid
+        assert opened[1] < rest[1] - 0.05
+
+
+def test_some_categories_have_kinematic_depth_two():
+    deep = {c for c, v in ALL if procedural.generate(c, 0, v).depth() >= 2}
+    assert {"Door", "Safe", "Lamp", "Suitcase"} <= deep
+
+
+def test_helper_links_have_no_mesh_but_a_label():
+    obj = procedural.generate("KitchenPot", 0, "pressure_cooker")
+    helper = obj.link("lid_lift")
+    assert helper.mesh is None and helper.label == "helper"
+    assert obj.joint("lid_joint").type is JointType.CONTINUOUS
+
+
+# --- the simulator ------------------------------------------------------------------
+
+SIM_SPACING_M = 3.0
+"""Metres between neighbouring objects in the one stage that holds every category."""
+
+DRIVE_HZ = 5.0
+"""Natural frequency of the position drive on each driven joint; gains follow from the
+moving subtree's inertia about (or mass along) the axis, so light and heavy parts settle
+alike."""
+
+MIN_INERTIA = (2e-3, 0.2)
+"""Floor of the effective inertia (kg m^2, revolute) and mass (kg, prismatic) the gains
+are sized for: a gram-weight lever needs a drive stronger than its own inertia calls for."""
+
+
+def _effective_inertia(obj, joint) -> float:
+    """The moving subtree's moment of inertia about ``joint``'s axis (its mass, if prismatic)."""
+    poses = forward_kinematics(obj)
+    frame = poses[joint.parent] @ joint.origin
+    pivot, axis = frame[:3, 3], frame[:3, :3] @ joint.axis
+    total = 0.0
+    for name in _subtree(obj, joint.child):
+        props = obj.link(name).mass_properties
+        if joint.type is JointType.PRISMATIC:
+            total += props.mass
+            continue
+        R, t = poses[name][:3, :3], poses[name][:3, 3]
+        a, r = R.T @ axis, R @ props.com + t - pivot
+        total += float(a @ props.inertia @ a) + props.mass * float(r @ r - (r @ axis) ** 2)
+    return max(total, MIN_INERTIA[joint.type is JointType.PRISMATIC])
+
+
+def _main_joint(obj):
+    """The movable joint that moves the most mass: the door, lid or drawer of the object."""
+
+    def moved_mass(joint) -> float:
+        return sum(obj.link(n).mass_properties.mass for n in _subtree(obj, joint.child))
+
+    return max(obj.movable_joints, key=lambda j: (j.type.limited, moved_mass(j)))
+
+
+@pytest.mark.sim
+def test_every_category_exports_to_usd_and_a_driven_joint_moves_in_newton(tmp_path):
+    """One object per category, in metres, in one stage (one Newton model to compile):
+    every body and joint loads, and 1 s of driving each object's main joint stays finite,
+    keeps the bases still and brings the joint most of the way to its target."""
+    pytest.importorskip("newton")
+    from assetio import Pose, place, scale_object, write_usd
+    from assetio.naming import safe_names
+    from assetio.sim import drive_newton, load_newton
+
+    placed, drives = [], {}
+    for k, category in enumerate(procedural.CATEGORIES):
+        obj = procedural.generate(category, 0)
+        obj = scale_object(obj, obj.metadata["scale_m"])
+        lo = articulate(obj).bounds[0]
+        x, y = (k % 5 - 2) * SIM_SPACING_M, (k // 5 - 2) * SIM_SPACING_M
+        placed.append(place(obj, Pose(translation=(x, y, 0.02 - lo[2])), id=f"o{k}_{category}"))
+        joint = _main_joint(obj)
+        if joint.type.limited:
+            lower, upper = joint.limits
+            target = 0.6 * (upper if abs(upper) >= abs(lower) else lower)
+        else:
+            target = 1.0
+        inertia, omega = _effective_inertia(obj, joint), 2 * np.pi * DRIVE_HZ
+        name = safe_names([j.name for j in obj.joints], reserved={"root"})[joint.name]
+        path = f"/World/Objects/o{k}_{category}/joints/{name}"
+        drives[path] = (category, joint, target, (inertia * omega**2, 2 * inertia * omega))
+    usd = write_usd(tmp_path / "categories.usda", placed)
+
+    stage = load_newton(usd)
+    assert len(stage.bodies) == sum(len(p.object.links) for p in placed)
+    assert set(drives) <= set(stage.joints)
+
+    result = drive_newton(
+        usd,
+        {path: target for path, (_, _, target, _) in drives.items()},
+        {path: gains for path, (_, _, _, gains) in drives.items()},
+        seconds=1.0,
+    )
+    assert result.finite
+    for p in placed:
+        assert result.body_drift[f"/World/Objects/{p.id}/{p.object.root.name}"] < 1e-6, p.id
+    for path, (category, joint, target, _) in drives.items():
+        q = result.q[path]
+        assert abs(q - target) < 0.2 * abs(target), (category, joint.name, q, target)
+        if joint.type.limited:
+            assert joint.limits[0] - 0.02 <= q <= joint.limits[1] + 0.02, (category, q)
