@@ -6,7 +6,7 @@ file and field), so a user can fix the input without reading the code.
 
 from __future__ import annotations
 
-__all__ = ["AssetError", "FormatError", "ModelError", "PoseError"]
+__all__ = ["AssetError", "FormatError", "ModelError", "PoseError", "SceneError"]
 
 
 class AssetError(Exception):
@@ -23,3 +23,7 @@ class PoseError(AssetError, ValueError):
 
 class FormatError(AssetError):
     """A file (URDF, MJCF, USD, mesh) cannot be read or written."""
+
+
+class SceneError(AssetError, ValueError):
+    """A scene description (``scene.json``) is invalid: the message names file, object, field."""

@@ -1,26 +1,268 @@
 """``scenekit``: the command line.
 
-    scenekit export-example cabinet -o out/     # a shipped object as USD + URDF + MJCF
+    scenekit build scene.json -o out/            # -> out/scene.usda, objects/, report.json
+    scenekit build a/scene.json b/scene.json -o out/ --workers 2   # -> out/a/, out/b/
+    scenekit build --cluster tcp://HOST:8786 scenes/*/scene.json -o out/
+    scenekit validate out/scene.usda             # validators, physics parse, Newton, per object
+    scenekit info out/                           # a summary of a build
+    scenekit schema                              # the JSON Schema of scene.json
+    scenekit import sam3d DIR -o scene.json      # from SAM 3D Objects' outputs
+    scenekit import midi output.glb -o scene.json
+    scenekit export-example cabinet -o out/      # a shipped object as USD + URDF + MJCF
 
-``export-example`` writes one of :mod:`assetio.examples`' objects, with
-convex-decomposed collision shapes, as ``out/<name>.usda`` (one stage,
-fixed to the world, on a ground plane), ``out/urdf/<name>.urdf`` and
-``out/mjcf/<name>.xml``, each beside its ``meshes/``. The folder appears whole
-or not at all.
+Exit codes:
 
-Exit codes: 0 done, 1 the export failed, 2 bad command line.
+    0  done (build: every object as asked; validate: every object passes)
+    1  unexpected error (a bug: please report it with the traceback from -v)
+    2  bad command line
+    3  bad input: the scene (or an importer's folder) is invalid; nothing was written
+    4  build finished, but some objects failed to reconstruct and were exported
+       rigid (see report.json); --allow-partial turns this into 0
+    5  validate: some object failed a check
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import logging
 import shutil
 import sys
 import tempfile
 from pathlib import Path
 
+EXIT_OK, EXIT_ERROR, EXIT_USAGE, EXIT_INPUT, EXIT_PARTIAL, EXIT_INVALID = 0, 1, 2, 3, 4, 5
+
 EXAMPLES = ("cabinet", "laptop", "door_with_handle")
+
+
+def _console():
+    from rich.console import Console
+
+    return Console(stderr=True)
+
+
+# -- build ---------------------------------------------------------------------------------------
+
+
+def _options(args):
+    from .pipeline import BuildOptions
+
+    formats = tuple(f.strip() for f in args.format.split(",") if f.strip())
+    return BuildOptions(
+        formats=formats,
+        decompose=not args.no_collision_decomposition,
+        reconstructor=args.reconstructor,
+        device=args.device,
+    )
+
+
+def _build_one(args, options) -> int:
+    from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
+
+    from assetio.scene import load_scene
+
+    from .pipeline import build_scene
+
+    scene = load_scene(args.scenes[0])
+    stages = ("reconstruct", "collision", "place", "export")
+    with Progress(
+        TextColumn("[bold]{task.description:<36}"),
+        BarColumn(),
+        TextColumn("{task.completed}/{task.total}"),
+        TimeElapsedColumn(),
+        console=_console(),
+        transient=not sys.stderr.isatty(),
+    ) as bar:
+        task = bar.add_task(scene.name, total=len(scene.objects) * len(stages))
+
+        def progress(object_id: str, stage: str) -> None:
+            bar.update(task, advance=1, description=f"{object_id}: {stage}")
+
+        report = build_scene(scene, args.out, options=options, progress=progress)
+        bar.update(task, completed=len(scene.objects) * len(stages), description=scene.name)
+    _summary(report)
+    if not report.ok and not args.allow_partial:
+        print(
+            f"scenekit build: {len(report.failed)} object(s) failed to reconstruct and were "
+            f"exported rigid: {', '.join(report.failed)} (see {args.out}/report.json; "
+            "--allow-partial accepts this)",
+            file=sys.stderr,
+        )
+        return EXIT_PARTIAL
+    return EXIT_OK
+
+
+def _build_many(args, options) -> int:
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+    from .batch import build_scenes
+
+    executor, client = None, None
+    if args.cluster:
+        from distributed import Client
+
+        client = Client(args.cluster)
+        executor = client.get_executor()
+    try:
+        with Progress(
+            TextColumn("[bold]scenes"),
+            BarColumn(),
+            MofNCompleteColumn(),
+            TimeElapsedColumn(),
+            console=_console(),
+        ) as bar:
+            task = bar.add_task("scenes", total=len(args.scenes))
+            results = build_scenes(
+                args.scenes,
+                out_dir=args.out,
+                executor=executor,
+                workers=args.workers,
+                options=options,
+                on_done=lambda _r: bar.advance(task),
+            )
+    finally:
+        if client is not None:
+            client.close()
+    code = EXIT_OK
+    for r in results:
+        if r.report is None:
+            print(f"{r.scene}: not built: {r.error}", file=sys.stderr)
+            code = max(code, EXIT_INPUT)
+        elif not r.report.ok:
+            print(f"{r.scene}: failed objects {r.report.failed}", file=sys.stderr)
+            if not args.allow_partial:
+                code = max(code, EXIT_PARTIAL)
+        else:
+            print(f"{r.scene}: {r.out}")
+    return code
+
+
+def _summary(report) -> None:
+    from rich.console import Console
+    from rich.table import Table
+
+    table = Table(title=f"{report.scene} ({report.reconstructor}, {report.seconds:.1f} s)")
+    for col in ("object", "status", "parts", "joints", "seconds", "notes"):
+        table.add_column(col)
+    for o in report.objects:
+        movable = [j["type"] for j in o.joints if j["type"] != "fixed"]
+        table.add_row(
+            o.id,
+            o.status,
+            str(len(o.parts)),
+            ", ".join(movable) or "-",
+            f"{sum(o.timings.values()):.2f}",
+            "; ".join(([o.error] if o.error else []) + o.warnings),
+        )
+    Console().print(table)
+
+
+def _cmd_build(args) -> int:
+    from assetio.errors import SceneError
+
+    try:
+        options = _options(args)
+    except ValueError as e:
+        print(f"scenekit build: {e}", file=sys.stderr)
+        return EXIT_USAGE
+    try:
+        if len(args.scenes) == 1 and not args.cluster:
+            return _build_one(args, options)
+        return _build_many(args, options)
+    except SceneError as e:
+        print(f"scenekit build: {e}", file=sys.stderr)
+        return EXIT_INPUT
+
+
+# -- validate, info, schema ------------------------------------------------------------------------
+
+
+def _cmd_validate(args) -> int:
+    from rich.console import Console
+    from rich.table import Table
+
+    from .validate import validate_stage
+
+    try:
+        verdicts = validate_stage(args.stage, seconds=args.seconds)
+    except (FileNotFoundError, ValueError) as e:
+        print(f"scenekit validate: {e}", file=sys.stderr)
+        return EXIT_INPUT
+    table = Table(title=str(args.stage))
+    for col in ("object", "usd", "physics", "newton", "verdict", "notes"):
+        table.add_column(col)
+    for v in verdicts:
+        marks = [("ok" if v.checks.get(c) else "FAIL") for c in ("usd", "physics", "newton")]
+        table.add_row(v.id, *marks, "pass" if v.ok else "FAIL", "; ".join(v.notes[:3]))
+    Console().print(table)
+    return EXIT_OK if all(v.ok for v in verdicts) else EXIT_INVALID
+
+
+def _cmd_info(args) -> int:
+    path = Path(args.out) / "report.json"
+    if not path.is_file():
+        print(
+            f"scenekit info: {path} does not exist (not a scenekit build folder)", file=sys.stderr
+        )
+        return EXIT_INPUT
+    from rich.console import Console
+    from rich.table import Table
+
+    report = json.loads(path.read_text())
+    table = Table(
+        title=f"{report['scene']}: {len(report['objects'])} objects, {report['seconds']:.1f} s"
+    )
+    for col in ("object", "category", "status", "parts", "joints (world frame)"):
+        table.add_column(col)
+    for o in report["objects"]:
+        joints = [
+            f"{j['name']} {j['type']} axis ({', '.join(f'{a:+.2f}' for a in j['axis'])})"
+            for j in o["joints"]
+            if j["type"] != "fixed"
+        ]
+        table.add_row(
+            o["id"],
+            o["category"] or "-",
+            o["status"],
+            str(len(o["parts"])),
+            "\n".join(joints) or "-",
+        )
+    Console().print(table)
+    return EXIT_OK
+
+
+def _cmd_schema(args) -> int:
+    from assetio.scene import json_schema
+
+    text = json.dumps(json_schema(), indent=2) + "\n"
+    if args.out:
+        Path(args.out).write_text(text)
+    else:
+        sys.stdout.write(text)
+    return EXIT_OK
+
+
+# -- import ---------------------------------------------------------------------------------------
+
+
+def _cmd_import(args) -> int:
+    from assetio.errors import SceneError
+    from assetio.importers import import_midi, import_sam3d
+
+    try:
+        if args.source == "sam3d":
+            path = import_sam3d(args.input, args.out)
+        else:
+            path = import_midi(args.input, args.out)
+    except SceneError as e:
+        print(f"scenekit import {args.source}: {e}", file=sys.stderr)
+        return EXIT_INPUT
+    print(path)
+    return EXIT_OK
+
+
+# -- export-example -------------------------------------------------------------------------------
 
 
 def _export_example(name: str, out: Path, decompose: bool) -> list[Path]:
@@ -47,34 +289,91 @@ def _export_example(name: str, out: Path, decompose: bool) -> list[Path]:
     return [out / f.relative_to(tmp) for f in files]
 
 
+def _cmd_export_example(args) -> int:
+    try:
+        files = _export_example(args.name, args.out, not args.no_collision_decomposition)
+    except OSError as e:
+        print(f"scenekit export-example: {e}", file=sys.stderr)
+        return EXIT_ERROR
+    for f in files:
+        print(f)
+    return EXIT_OK
+
+
+# -- the parser -----------------------------------------------------------------------------------
+
+
 def _parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="scenekit", description=__doc__.split("\n")[0])
-    parser.add_argument("-v", "--verbose", action="store_true", help="log progress")
+    parser = argparse.ArgumentParser(
+        prog="scenekit",
+        description="Make a static scene reconstruction operable in a simulator.",
+        epilog=__doc__[__doc__.index("Exit codes") :],
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    parser.add_argument("-v", "--verbose", action="store_true", help="log progress and tracebacks")
     sub = parser.add_subparsers(dest="command", required=True)
+
+    b = sub.add_parser("build", help="build scene(s) into simulator-ready files")
+    b.add_argument("scenes", nargs="+", help="scene.json file(s)")
+    b.add_argument("-o", "--out", required=True, help="output folder (one per scene for many)")
+    b.add_argument("--workers", type=int, default=None, help="processes for many scenes")
+    b.add_argument("--cluster", help="a Dask scheduler address, e.g. tcp://10.0.0.5:8786")
+    b.add_argument("--device", choices=("cpu", "cuda"), default="cpu")
+    b.add_argument("--format", default="usd,urdf,mjcf", help="any of usd,urdf,mjcf")
+    b.add_argument(
+        "--reconstructor", default="auto", help="auto (the network if installed), rigid, ..."
+    )
+    b.add_argument("--no-collision-decomposition", action="store_true", help="one hull per part")
+    b.add_argument(
+        "--allow-partial", action="store_true", help="exit 0 even if some objects failed"
+    )
+    b.set_defaults(run=_cmd_build)
+
+    v = sub.add_parser("validate", help="check a built stage in USD validators and Newton")
+    v.add_argument("stage", type=Path)
+    v.add_argument("--seconds", type=float, default=1.0, help="simulated time")
+    v.set_defaults(run=_cmd_validate)
+
+    i = sub.add_parser("info", help="summarise a build folder")
+    i.add_argument("out", type=Path)
+    i.set_defaults(run=_cmd_info)
+
+    s = sub.add_parser("schema", help="print the JSON Schema of scene.json")
+    s.add_argument("-o", "--out", type=Path)
+    s.set_defaults(run=_cmd_schema)
+
+    im = sub.add_parser("import", help="make a scene.json from an upstream tool's output")
+    im.add_argument("source", choices=("sam3d", "midi"))
+    im.add_argument("input", type=Path, help="sam3d: its output folder; midi: its GLB")
+    im.add_argument("-o", "--out", type=Path, required=True, help="the scene.json to write")
+    im.set_defaults(run=_cmd_import)
+
     ex = sub.add_parser("export-example", help="export a shipped example object")
     ex.add_argument("name", choices=EXAMPLES)
     ex.add_argument("-o", "--out", type=Path, required=True, help="output folder")
-    ex.add_argument(
-        "--no-collision-decomposition",
-        action="store_true",
-        help="one convex hull per link instead of a convex decomposition",
-    )
+    ex.add_argument("--no-collision-decomposition", action="store_true", help="one hull per link")
+    ex.set_defaults(run=_cmd_export_example)
     return parser
 
 
 def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     logging.basicConfig(
-        level=logging.INFO if args.verbose else logging.WARNING, format="%(levelname)s %(message)s"
+        level=logging.INFO if args.verbose else logging.WARNING,
+        format="%(levelname)s %(name)s: %(message)s",
     )
     try:
-        files = _export_example(args.name, args.out, not args.no_collision_decomposition)
+        return args.run(args)
+    except KeyboardInterrupt:
+        return 130
     except Exception as e:
-        print(f"scenekit {args.command}: {e}", file=sys.stderr)
-        return 1
-    for f in files:
-        print(f)
-    return 0
+        if args.verbose:
+            raise
+        print(
+            f"scenekit {args.command}: {type(e).__name__}: {e} (run with -v for details)",
+            file=sys.stderr,
+        )
+        return EXIT_ERROR
 
 
 if __name__ == "__main__":

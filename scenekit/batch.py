@@ -1,0 +1,106 @@
+"""Many scenes at once: a local process pool, or any ``concurrent.futures.Executor``.
+
+    results = build_scenes(["a/scene.json", "b/scene.json"], out_dir="out/")
+    with Client("tcp://scheduler:8786") as client:          # a Dask cluster
+        results = build_scenes(paths, out_dir="out/", executor=client.get_executor())
+
+Each scene is one task: it is built into ``out_dir/<scene file's folder name>``
+(or the paths in ``outs``). Each worker process loads the reconstructor once
+(:func:`scenekit.reconstructors.get_reconstructor` caches it) and reuses it
+for every scene it gets. One scene failing never stops the others: its
+:class:`SceneResult` carries the error.
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import os
+from collections.abc import Callable, Sequence
+from concurrent.futures import Executor, ProcessPoolExecutor, as_completed
+from dataclasses import dataclass
+from pathlib import Path
+
+from .pipeline import BuildOptions, BuildReport, build_scene
+
+__all__ = ["SceneResult", "build_scenes"]
+
+
+@dataclass
+class SceneResult:
+    """One scene of a batch: its report, or why it could not be built."""
+
+    scene: str
+    out: str
+    report: BuildReport | None = None
+    error: str | None = None
+
+    @property
+    def ok(self) -> bool:
+        return self.report is not None and self.report.ok
+
+
+def _build_one(scene: str, out: str, options: BuildOptions) -> SceneResult:
+    try:
+        return SceneResult(scene, out, report=build_scene(scene, out, options=options))
+    except Exception as e:  # reported per scene; the batch goes on
+        return SceneResult(scene, out, error=f"{type(e).__name__}: {e}")
+
+
+def _outs(scenes: Sequence[str], out_dir: str | os.PathLike | None, outs) -> list[str]:
+    if outs is not None:
+        if len(outs) != len(scenes):
+            raise ValueError(f"outs: {len(outs)} paths for {len(scenes)} scenes")
+        return [str(o) for o in outs]
+    if out_dir is None:
+        raise ValueError("give out_dir or outs")
+    names = [Path(s).resolve().parent.name or Path(s).stem for s in scenes]
+    if len(set(names)) != len(names):  # scenes in one folder: name them by file
+        names = [f"{Path(s).resolve().parent.name}_{Path(s).stem}" for s in scenes]
+    if len(set(names)) != len(names):
+        raise ValueError("two scenes would be written to the same folder: pass outs=")
+    return [str(Path(out_dir) / n) for n in names]
+
+
+def build_scenes(
+    scenes: Sequence[str | os.PathLike],
+    out_dir: str | os.PathLike | None = None,
+    *,
+    outs: Sequence[str | os.PathLike] | None = None,
+    executor: Executor | None = None,
+    workers: int | None = None,
+    options: BuildOptions | None = None,
+    on_done: Callable[[SceneResult], None] | None = None,
+) -> list[SceneResult]:
+    """Build every scene; results in the order given.
+
+    Without ``executor``, a pool of ``workers`` local processes (default: the
+    CPU count) is started for the call (spawned, so torch's threads are safe).
+    ``on_done(result)`` is called as each scene finishes.
+    """
+    scenes = [str(s) for s in scenes]
+    targets = _outs(scenes, out_dir, outs)
+    options = options or BuildOptions()
+    own = executor is None
+    if own:
+        executor = ProcessPoolExecutor(
+            max_workers=workers or os.cpu_count() or 1,
+            mp_context=multiprocessing.get_context("spawn"),
+        )
+    try:
+        futures = {
+            executor.submit(_build_one, s, o, options): k
+            for k, (s, o) in enumerate(zip(scenes, targets, strict=True))
+        }
+        results: list[SceneResult | None] = [None] * len(scenes)
+        for future in as_completed(futures):
+            k = futures[future]
+            try:
+                results[k] = future.result()
+            except Exception as e:  # the worker itself died or the task was lost
+                results[k] = SceneResult(scenes[k], targets[k], error=f"{type(e).__name__}: {e}")
+            if on_done is not None:
+                on_done(results[k])
+        return results  # type: ignore[return-value]
+    finally:
+        if own:
+            executor.shutdown()

@@ -1,0 +1,313 @@
+"""Build one scene: load → reconstruct → place → export.
+
+:func:`build_scene` reads like its job::
+
+    scene = load_scene(path)                          # checked before any work
+    meshes = load every object's mesh                 # bad input stops here
+    for each object:
+        reconstruct (or keep rigid) → collision shapes → place at its pose
+    export scene.usda, objects/<id>/..., report.json  # into a staging folder
+    rename the staging folder to ``out``              # whole or not at all
+
+Output (``out/``)::
+
+    scene.usda                  every object, a ground plane, a physics scene
+    objects/<id>/urdf/<id>.urdf the object in its own frame (scale baked), meshes/ beside
+    objects/<id>/mjcf/<id>.xml  the object at its pose, meshes/ beside
+    objects/<id>/parts/<link>.obj  each part's mesh in the world frame, at rest
+    report.json                 per object: status, parts, world-frame joints, timings
+
+An object whose reconstruction fails is exported as one rigid body with
+``status = "failed"`` and the reason in its report; :class:`BuildReport.ok` is
+then False (the CLI exits 3 unless ``--allow-partial``). Bad input (a missing
+mesh, an invalid pose) raises :class:`~assetio.errors.SceneError` before
+anything is written.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import os
+import shutil
+import tempfile
+import time
+from collections.abc import Callable
+from dataclasses import asdict, dataclass, field, replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import trimesh
+
+from assetio import ArticulatedObject, JointType, Link, Placed, place
+from assetio.collision import CollisionConfig, with_collision
+from assetio.errors import SceneError
+from assetio.scene import Scene, SceneObject, load_scene
+from objectrec.protocol import Reconstructor
+
+from .reconstructors import get_reconstructor
+
+__all__ = ["FORMATS", "BuildOptions", "BuildReport", "ObjectReport", "build_scene"]
+
+log = logging.getLogger(__name__)
+
+FORMATS = ("usd", "urdf", "mjcf")
+
+#: ``progress(object_id, stage)`` is called as each object enters a stage.
+Progress = Callable[[str, str], None]
+
+
+@dataclass(frozen=True)
+class BuildOptions:
+    """Choices for :func:`build_scene`.
+
+    Attributes:
+        formats: any of ``"usd"`` (the scene stage), ``"urdf"``, ``"mjcf"``.
+        decompose: convex decomposition of each part (else one hull per part).
+        collision: decomposition settings (a per-part time budget among them).
+        reconstructor: a registered name (``objectrec eval --help`` lists
+            them) or ``"auto"``: the shipped network when it is installed,
+            else ``rigid``. Ignored when :func:`build_scene` gets an instance.
+        device: ``"cpu"`` or ``"cuda"``, for reconstructors that take one.
+    """
+
+    formats: tuple[str, ...] = FORMATS
+    decompose: bool = True
+    collision: CollisionConfig = field(default_factory=lambda: CollisionConfig(time_budget=20.0))
+    reconstructor: str = "auto"
+    device: str = "cpu"
+
+    def __post_init__(self) -> None:
+        unknown = sorted(set(self.formats) - set(FORMATS))
+        if unknown or not self.formats:
+            raise ValueError(f"formats: {unknown or 'none'} (choose from {', '.join(FORMATS)})")
+        if self.device not in ("cpu", "cuda"):
+            raise ValueError(f"device must be 'cpu' or 'cuda', got {self.device!r}")
+
+
+@dataclass
+class ObjectReport:
+    """What became of one object (``report.json``'s ``objects[k]``)."""
+
+    id: str
+    status: str  # "articulated" | "rigid" | "failed"
+    category: str | None
+    parts: list[dict[str, Any]] = field(default_factory=list)
+    joints: list[dict[str, Any]] = field(default_factory=list)
+    timings: dict[str, float] = field(default_factory=dict)
+    warnings: list[str] = field(default_factory=list)
+    error: str | None = None
+
+
+@dataclass
+class BuildReport:
+    """The whole build (``report.json``)."""
+
+    scene: str
+    out: str
+    reconstructor: str
+    objects: list[ObjectReport]
+    seconds: float
+    files: list[str]
+
+    @property
+    def ok(self) -> bool:
+        """True when no object failed."""
+        return not self.failed
+
+    @property
+    def failed(self) -> list[str]:
+        return [o.id for o in self.objects if o.status == "failed"]
+
+    def to_json(self) -> dict[str, Any]:
+        return {**asdict(self), "ok": self.ok}
+
+
+def build_scene(
+    scene: Scene | str | os.PathLike,
+    out: str | os.PathLike,
+    *,
+    reconstructor: Reconstructor | None = None,
+    options: BuildOptions | None = None,
+    progress: Progress | None = None,
+) -> BuildReport:
+    """Build ``scene`` (a ``scene.json`` path or a loaded :class:`Scene`) into ``out``."""
+    start = time.perf_counter()
+    options = options or BuildOptions()
+    progress = progress or (lambda _id, _stage: None)
+    if not isinstance(scene, Scene):
+        scene = load_scene(scene)
+    reconstructor = reconstructor or get_reconstructor(options.reconstructor, options.device)
+    meshes = {obj.id: _load_mesh(scene, k, obj) for k, obj in enumerate(scene.objects)}
+
+    placed, reports = [], []
+    for obj in scene.objects:
+        p, report = _build_object(obj, meshes[obj.id], reconstructor, options, progress)
+        placed.append(p)
+        reports.append(report)
+
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    staging = Path(tempfile.mkdtemp(prefix=f".{out.name}.partial-", dir=out.parent))
+    try:
+        files = _export(staging, placed, reports, options, progress)
+        report = BuildReport(
+            scene=scene.name,
+            out=str(out),
+            reconstructor=reconstructor.name,
+            objects=reports,
+            seconds=time.perf_counter() - start,
+            files=files,
+        )
+        (staging / "report.json").write_text(json.dumps(report.to_json(), indent=2) + "\n")
+        _publish(staging, out)
+    except BaseException:
+        shutil.rmtree(staging, ignore_errors=True)
+        raise
+    return report
+
+
+def _load_mesh(scene: Scene, k: int, obj: SceneObject) -> trimesh.Trimesh:
+    where = f"objects[{k}].mesh"
+    try:
+        mesh = trimesh.load(scene.path(obj.mesh), force="mesh", process=False)
+    except Exception as e:
+        raise SceneError(f"{where}: cannot read {obj.mesh!r} ({e})") from e
+    if not isinstance(mesh, trimesh.Trimesh) or len(mesh.faces) == 0:
+        raise SceneError(f"{where}: {obj.mesh!r} holds no triangles")
+    if not np.all(np.isfinite(mesh.vertices)):
+        raise SceneError(f"{where}: {obj.mesh!r} has non-finite vertex coordinates")
+    return mesh
+
+
+def _rigid(obj: SceneObject, mesh: trimesh.Trimesh) -> ArticulatedObject:
+    return ArticulatedObject(
+        name=obj.id, links=(Link("base", mesh=mesh, label="body"),), category=obj.category
+    )
+
+
+def _build_object(
+    obj: SceneObject,
+    mesh: trimesh.Trimesh,
+    reconstructor: Reconstructor,
+    options: BuildOptions,
+    progress: Progress,
+) -> tuple[Placed, ObjectReport]:
+    report = ObjectReport(id=obj.id, status="rigid", category=obj.category)
+    t = time.perf_counter()
+
+    progress(obj.id, "reconstruct")
+    if obj.articulated is False:
+        result = _rigid(obj, mesh)
+    else:
+        try:
+            result = reconstructor.reconstruct(mesh, category=obj.category)
+        except Exception as e:  # any reconstructor failure leaves the object rigid, reported
+            log.warning("%s: reconstruction failed (%s): exported as one rigid body", obj.id, e)
+            report.status, report.error = "failed", f"{type(e).__name__}: {e}"
+            result = _rigid(obj, mesh)
+        else:
+            if result.movable_joints:
+                report.status = "articulated"
+            elif obj.articulated is True:
+                report.warnings.append("no confident movable part found: exported as rigid")
+    result = replace(result, name=obj.id, category=result.category or obj.category)
+    if obj.physics.density is not None:
+        result = replace(
+            result,
+            links=tuple(
+                replace(link, density=obj.physics.density, inertial=None) for link in result.links
+            ),
+        )
+    report.timings["reconstruct"] = time.perf_counter() - t
+
+    progress(obj.id, "collision")
+    t = time.perf_counter()
+    config = options.collision if options.decompose else replace(options.collision, method="hull")
+    result = with_collision(result, config)
+    report.timings["collision"] = time.perf_counter() - t
+
+    progress(obj.id, "place")
+    placed = place(result, obj.pose.to_pose(), id=obj.id, fixed_base=obj.physics.fixed_base)
+    report.parts, report.joints = _describe(placed)
+    return placed, report
+
+
+def _describe(placed: Placed) -> tuple[list[dict], list[dict]]:
+    """Parts and joints of ``placed`` in the world frame, at rest."""
+    obj = placed.object
+    world = placed.link_world_poses()
+    confidence = dict(obj.metadata.get("confidence", {}))
+    parts = [
+        {
+            "name": link.name,
+            "label": link.label,
+            "mass_kg": link.mass_properties.mass if link.mesh is not None else 0.0,
+            "faces": 0 if link.mesh is None else len(link.mesh.faces),
+            "collision_pieces": len(link.collision or ()),
+            "confidence": confidence.get(link.name),
+        }
+        for link in obj.links
+    ]
+    joints = []
+    for joint in obj.joints:
+        frame = world[joint.parent] @ joint.origin
+        entry = {
+            "name": joint.name,
+            "type": str(joint.type),
+            "parent": joint.parent,
+            "child": joint.child,
+            "axis": (frame[:3, :3] @ joint.axis).tolist(),
+            "pivot": frame[:3, 3].tolist(),
+            "limits": None if joint.limits is None else list(joint.limits),
+            "units": "m" if joint.type == JointType.PRISMATIC else "rad",
+        }
+        joints.append(entry)
+    return parts, joints
+
+
+def _export(
+    stage: Path,
+    placed: list[Placed],
+    reports: list[ObjectReport],
+    options: BuildOptions,
+    progress: Progress,
+) -> list[str]:
+    """Write every file into the staging folder; returns their relative paths."""
+    from assetio import write_mjcf, write_urdf, write_usd
+
+    files: list[Path] = []
+    for p, report in zip(placed, reports, strict=True):
+        progress(p.id, "export")
+        t = time.perf_counter()
+        folder = stage / "objects" / p.id
+        if "urdf" in options.formats:
+            files.append(write_urdf(p.object, folder / "urdf" / f"{p.id}.urdf"))
+        if "mjcf" in options.formats:
+            files.append(write_mjcf(p, folder / "mjcf" / f"{p.id}.xml"))
+        world = p.link_world_poses()
+        for link in p.object.links:
+            if link.mesh is not None:
+                path = folder / "parts" / f"{link.name}.obj"
+                path.parent.mkdir(parents=True, exist_ok=True)
+                link.mesh.copy().apply_transform(world[link.name]).export(path)
+                files.append(path)
+        report.timings["export"] = time.perf_counter() - t
+    if "usd" in options.formats:
+        t = time.perf_counter()
+        files.append(write_usd(stage / "scene.usda", placed))
+        for report in reports:  # one stage for all objects: its time is shared
+            report.timings["export"] += (time.perf_counter() - t) / len(reports)
+    return [str(f.relative_to(stage)) for f in files]
+
+
+def _publish(staging: Path, out: Path) -> None:
+    """Move the finished staging folder to ``out``, replacing an older build."""
+    if out.exists():
+        old = out.with_name(f".{out.name}.old-{os.getpid()}")
+        out.rename(old)
+        staging.rename(out)
+        shutil.rmtree(old, ignore_errors=True)
+    else:
+        staging.rename(out)

@@ -1,0 +1,176 @@
+"""``scenekit validate``: does a built stage load and move in a simulator?
+
+Per object under ``/World/Objects``, three checks:
+
+1. ``usd``: UsdValidation's registered validators report no error on its prims;
+2. ``physics``: the UsdPhysics parser finds its articulation (for objects
+   with joints) and every one of its joints connects two of its bodies;
+3. ``newton``: the stage loads in Newton and is simulated for ``seconds``
+   with each articulated object's first movable joint driven toward a target
+   inside its limits (gains critically damped from the moving part's mass):
+   poses stay finite, the driven joint gets at least halfway to its target,
+   and every body welded to the world (fixed-base roots) stays within 1 cm.
+
+The verdict per object is ``pass`` only when all three pass.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+
+__all__ = ["ObjectVerdict", "validate_stage"]
+
+_ROOT = "/World/Objects"
+
+
+@dataclass
+class ObjectVerdict:
+    """What validation found for one object."""
+
+    id: str
+    checks: dict[str, bool] = field(default_factory=dict)
+    notes: list[str] = field(default_factory=list)
+    driven: dict[str, float] | None = None  # joint path, target, reached
+
+    @property
+    def ok(self) -> bool:
+        return bool(self.checks) and all(self.checks.values())
+
+
+def _usd_errors(stage) -> list:
+    from pxr import UsdValidation
+
+    validators = UsdValidation.ValidationRegistry().GetOrLoadAllValidators()
+    return [
+        e
+        for e in UsdValidation.ValidationContext(validators).Validate(stage)
+        if e.GetType() == UsdValidation.ValidationErrorType.Error
+    ]
+
+
+def _error_paths(error) -> list[str]:
+    return [str(site.GetPrim().GetPath()) for site in error.GetSites() if site.GetPrim()]
+
+
+def _drive_target(lower: float | None, upper: float | None, angular: bool) -> float:
+    if lower is None or upper is None:  # continuous
+        return 0.6
+    span_end = upper if abs(upper) >= abs(lower) else lower
+    return 0.5 * span_end if angular else 0.6 * span_end
+
+
+def validate_stage(path: str | os.PathLike, seconds: float = 1.0) -> list[ObjectVerdict]:
+    """Check every object of the stage at ``path`` (see the module doc)."""
+    from pxr import Usd, UsdPhysics
+
+    path = Path(path)
+    stage = Usd.Stage.Open(str(path))
+    if stage is None:
+        raise FileNotFoundError(f"{path}: cannot open as a USD stage")
+    root = stage.GetPrimAtPath(_ROOT)
+    if not root:
+        raise ValueError(f"{path}: no {_ROOT} (not a scenekit stage)")
+    verdicts = {p.GetName(): ObjectVerdict(id=p.GetName()) for p in root.GetChildren()}
+
+    errors = _usd_errors(stage)
+    for v in verdicts.values():
+        mine = [e for e in errors if any(p.startswith(f"{_ROOT}/{v.id}") for p in _error_paths(e))]
+        v.checks["usd"] = not mine
+        v.notes += [e.GetMessage() for e in mine[:3]]
+
+    parsed = UsdPhysics.UsdPhysicsLoadStageFromPrimRange(stage, ["/World"])
+    articulations = {str(p) for p in parsed.get(UsdPhysics.ObjectType.Articulation, ([], []))[0]}
+    bodies = {str(p) for p in parsed.get(UsdPhysics.ObjectType.RigidBody, ([], []))[0]}
+    joints: dict[str, object] = {}
+    for kind in (
+        UsdPhysics.ObjectType.RevoluteJoint,
+        UsdPhysics.ObjectType.PrismaticJoint,
+        UsdPhysics.ObjectType.FixedJoint,
+    ):
+        for p, desc in zip(*parsed.get(kind, ([], [])), strict=True):
+            joints[str(p)] = (kind, desc)
+    first_joint: dict[str, tuple[str, float, bool, float]] = {}
+    anchored: dict[str, list[str]] = {}  # object id -> bodies welded to the world
+    for v in verdicts.values():
+        prefix = f"{_ROOT}/{v.id}/"
+        mine = {p: d for p, d in joints.items() if p.startswith(prefix)}
+        movable = {p: d for p, d in mine.items() if d[0] != UsdPhysics.ObjectType.FixedJoint}
+        ok = any(b.startswith(prefix) for b in bodies)
+        if movable and f"{_ROOT}/{v.id}" not in articulations:
+            ok = False
+            v.notes.append("joints but no articulation root")
+        for p, (_, desc) in mine.items():
+            ends = [str(desc.body0), str(desc.body1)]
+            if str(desc.body1) not in bodies or (ends[0] and ends[0] not in bodies | {""}):
+                ok = False
+                v.notes.append(f"{p}: body0/body1 {ends} are not rigid bodies")
+        v.checks["physics"] = ok
+        anchored[v.id] = [
+            str(d.body1)
+            for d in (d for k, d in mine.values() if k == UsdPhysics.ObjectType.FixedJoint)
+            if not str(d.body0)
+        ]
+        if movable:
+            p = sorted(movable)[0]
+            kind, desc = movable[p]
+            angular = kind == UsdPhysics.ObjectType.RevoluteJoint
+            lo, hi = desc.limit.lower, desc.limit.upper
+            limited = desc.limit.enabled and math.isfinite(lo) and math.isfinite(hi)
+            if angular and limited:
+                lo, hi = math.radians(lo), math.radians(hi)
+            target = _drive_target(lo if limited else None, hi if limited else None, angular)
+            first_joint[v.id] = (p, target, angular, _moving_mass(stage, str(desc.body1)))
+
+    _simulate(path, verdicts, first_joint, anchored, seconds)
+    return list(verdicts.values())
+
+
+def _moving_mass(stage, body: str) -> float:
+    from pxr import UsdPhysics
+
+    mass = UsdPhysics.MassAPI(stage.GetPrimAtPath(body)).GetMassAttr().Get()
+    return float(mass) if mass and mass > 0 else 1.0
+
+
+def _simulate(path, verdicts, first_joint, anchored, seconds) -> None:
+    from assetio.errors import AssetError
+    from assetio.sim import drive_newton
+
+    targets = {p: t for p, t, _, _ in first_joint.values()}
+    # Critically damped at 2 Hz for the moving body's mass (taken 0.3 m from
+    # a hinge): stiff enough to move it within a second, never violent.
+    omega = 2 * math.pi * 2.0
+    gains = {}
+    for p, _, angular, mass in first_joint.values():
+        inertia = mass * 0.3**2 if angular else mass
+        ke = inertia * omega**2
+        gains[p] = (ke, 2.0 * math.sqrt(ke * inertia))
+    try:
+        result = drive_newton(path, targets, gains, seconds=seconds)
+    except (AssetError, Exception) as e:  # Newton rejects the stage: every object fails
+        for v in verdicts.values():
+            v.checks["newton"] = False
+            v.notes.append(f"newton: {type(e).__name__}: {e}")
+        return
+    for v in verdicts.values():
+        prefix = f"{_ROOT}/{v.id}/"
+        ok = result.finite
+        if not result.finite:
+            v.notes.append("newton: non-finite body poses")
+        if v.id in first_joint:
+            p, target, angular, _ = first_joint[v.id]
+            reached = result.q.get(p, 0.0)
+            v.driven = {"joint": p, "target": target, "reached": reached}
+            if not abs(reached - target) <= 0.5 * abs(target):
+                ok = False
+                unit = "rad" if angular else "m"
+                v.notes.append(f"newton: {p} reached {reached:.3f} of {target:.3f} {unit}")
+        drifts = {b: d for b, d in result.body_drift.items() if b.startswith(prefix)}
+        for b in anchored.get(v.id, []):
+            if b in drifts and not drifts[b] <= 0.01:
+                ok = False
+                v.notes.append(f"newton: {b} is fixed to the world but moved {drifts[b]:.3f} m")
+        v.checks["newton"] = bool(ok)

@@ -1,0 +1,202 @@
+"""scenekit build: objects where the scene says, jointed, reported; bad input rejected whole."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+import trimesh
+from pxr import Usd, UsdGeom, UsdPhysics
+
+from assetio import examples, read_urdf
+from assetio.errors import SceneError
+from assetio.transforms import rotation_from_quat
+from scenekit import BuildOptions, build_scene
+from scenekit.cli import EXIT_INPUT, EXIT_OK, EXIT_PARTIAL, main
+
+from .conftest import POSES, FailingReconstructor, LookupReconstructor, write_scene
+
+FAST = BuildOptions(decompose=False)
+
+
+def _posed_bounds(mesh_path, pose):
+    mesh = trimesh.load(mesh_path, force="mesh", process=False)
+    R = rotation_from_quat(pose.get("rotation", [1, 0, 0, 0]))
+    s = np.broadcast_to(np.asarray(pose.get("scale", 1.0), dtype=float), (3,))
+    pts = (mesh.vertices * s) @ R.T + np.asarray(pose.get("translation", [0, 0, 0]))
+    return pts.min(0), pts.max(0)
+
+
+def _stage_bounds(stage, prim_path):
+    """World bounds of the visual (default-purpose) meshes under ``prim_path``."""
+    pts = []
+    for prim in Usd.PrimRange(stage.GetPrimAtPath(prim_path)):
+        if not prim.IsA(UsdGeom.Mesh):
+            continue
+        mesh = UsdGeom.Mesh(prim)
+        if mesh.ComputePurpose() != UsdGeom.Tokens.default_:
+            continue
+        T = np.array(mesh.ComputeLocalToWorldTransform(Usd.TimeCode.Default())).T
+        local = np.array(mesh.GetPointsAttr().Get(), dtype=float)
+        pts.append(local @ T[:3, :3].T + T[:3, 3])
+    pts = np.vstack(pts)
+    return pts.min(0), pts.max(0)
+
+
+def test_build_places_every_object_where_the_scene_says(scene_path, tmp_path):
+    out = tmp_path / "out"
+    report = build_scene(scene_path, out, reconstructor=LookupReconstructor(), options=FAST)
+    assert report.ok
+    assert [o.status for o in report.objects] == ["articulated", "articulated", "rigid"]
+    stage = Usd.Stage.Open(str(out / "scene.usda"))
+    folder = out.parent / "scene"
+    for oid, mesh in (
+        ("cab", "cabinet.obj"),
+        ("lap", "laptop.obj"),
+        ("door", "door_with_handle.obj"),
+    ):
+        lo, hi = _stage_bounds(stage, f"/World/Objects/{oid}")
+        want_lo, want_hi = _posed_bounds(folder / mesh, POSES[oid])
+        assert np.allclose(lo, want_lo, atol=1e-4) and np.allclose(hi, want_hi, atol=1e-4), oid
+    parsed = UsdPhysics.UsdPhysicsLoadStageFromPrimRange(stage, ["/World"])
+    roots = sorted(str(p) for p in parsed[UsdPhysics.ObjectType.Articulation][0])
+    assert roots == ["/World/Objects/cab", "/World/Objects/lap"]
+
+
+def test_report_gives_world_frame_joints(scene_path, tmp_path):
+    out = tmp_path / "out"
+    build_scene(scene_path, out, reconstructor=LookupReconstructor(), options=FAST)
+    report = json.loads((out / "report.json").read_text())
+    cab = next(o for o in report["objects"] if o["id"] == "cab")
+    slide = next(j for j in cab["joints"] if j["name"] == "drawer_0_slide")
+    R = rotation_from_quat(POSES["cab"]["rotation"])
+    assert np.allclose(slide["axis"], R @ [0.0, -1.0, 0.0], atol=1e-6)
+    assert math.isclose(slide["limits"][1], 0.35 * 1.2, rel_tol=1e-9)  # travel scales
+    hinge = next(j for j in cab["joints"] if j["name"] == "door_left_hinge")
+    origin = examples.cabinet().joint("door_left_hinge").origin[:3, 3]
+    assert np.allclose(hinge["pivot"], R @ (1.2 * origin) + [1.0, 0.0, 0.0], atol=1e-6)
+    assert set(cab["timings"]) == {"reconstruct", "collision", "export"}
+    assert report["ok"] is True
+
+
+def test_per_object_files(scene_path, tmp_path):
+    out = tmp_path / "out"
+    report = build_scene(scene_path, out, reconstructor=LookupReconstructor(), options=FAST)
+    urdf = read_urdf(out / "objects" / "cab" / "urdf" / "cab.urdf")
+    assert urdf.link("body").mesh.extents.max() == pytest.approx(1.2 * 1.0, rel=1e-6)
+    assert (out / "objects" / "lap" / "mjcf" / "lap.xml").is_file()
+    parts = sorted(p.name for p in (out / "objects" / "cab" / "parts").iterdir())
+    assert parts == sorted(f"{link.name}.obj" for link in examples.cabinet().links)
+    assert all((out / f).is_file() for f in report.files)
+
+
+def test_density_hint_scales_mass(tmp_path):
+    objects = [{"id": "lap", "mesh": "laptop.obj", "physics": {"density": 1000}}]
+    dense = build_scene(
+        write_scene(tmp_path / "a", objects),
+        tmp_path / "oa",
+        reconstructor=LookupReconstructor(),
+        options=FAST,
+    )
+    objects[0]["physics"]["density"] = 250
+    light = build_scene(
+        write_scene(tmp_path / "b", objects),
+        tmp_path / "ob",
+        reconstructor=LookupReconstructor(),
+        options=FAST,
+    )
+    m_dense = sum(p["mass_kg"] for p in dense.objects[0].parts)
+    m_light = sum(p["mass_kg"] for p in light.objects[0].parts)
+    assert m_dense == pytest.approx(4 * m_light, rel=1e-6)
+
+
+def test_a_failed_reconstruction_is_exported_rigid_and_reported(scene_path, tmp_path):
+    out = tmp_path / "out"
+    report = build_scene(scene_path, out, reconstructor=FailingReconstructor(), options=FAST)
+    assert not report.ok
+    assert report.failed == ["cab", "lap"]
+    cab = report.objects[0]
+    assert cab.status == "failed" and "too thin" in cab.error
+    stage = Usd.Stage.Open(str(out / "scene.usda"))
+    assert stage.GetPrimAtPath("/World/Objects/cab/base").HasAPI(UsdPhysics.RigidBodyAPI)
+
+
+def test_rebuild_replaces_the_old_output(scene_path, tmp_path):
+    out = tmp_path / "out"
+    build_scene(scene_path, out, reconstructor=FailingReconstructor(), options=FAST)
+    build_scene(scene_path, out, reconstructor=LookupReconstructor(), options=FAST)
+    assert json.loads((out / "report.json").read_text())["ok"] is True
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["out", "scene"]
+
+
+def test_cli_build_exit_codes(scene_path, tmp_path, monkeypatch, capsys):
+    import scenekit.pipeline
+
+    monkeypatch.setattr(scenekit.pipeline, "get_reconstructor", lambda *a: FailingReconstructor())
+    args = ["build", scene_path, "--no-collision-decomposition", "-o"]
+    assert main([*args, str(tmp_path / "a")]) == EXIT_PARTIAL
+    assert "cab, lap" in capsys.readouterr().err
+    assert main([*args, str(tmp_path / "b"), "--allow-partial"]) == EXIT_OK
+    monkeypatch.setattr(scenekit.pipeline, "get_reconstructor", lambda *a: LookupReconstructor())
+    assert main([*args, str(tmp_path / "c")]) == EXIT_OK
+    assert main(["info", str(tmp_path / "c")]) == EXIT_OK
+    assert "drawer_0_slide" in capsys.readouterr().out
+
+
+def _mutate(data, field, value):
+    target = data["objects"][0]
+    *path, last = field.split(".")
+    for key in path:
+        target = target.setdefault(key, {})
+    target[last] = value
+
+
+@pytest.mark.parametrize(
+    ("field", "value", "message"),
+    [
+        ("mesh", "nowhere.obj", r"objects\[0\]\.mesh: file 'nowhere.obj' does not exist"),
+        ("pose.rotation", [0, 0, 0, 0], r"objects\[0\]\.pose\.rotation: quaternion has norm 0"),
+        ("pose.scale", 0, r"objects\[0\]\.pose\.scale: Input should be greater than 0"),
+        (
+            "pose.translation",
+            [0, float("nan"), 0],
+            r"objects\[0\]\.pose\.translation\[1\]: .*finite",
+        ),
+        ("colour", "red", r"objects\[0\]\.colour: unknown field"),
+        ("mesh", "../escape.obj", r"objects\[0\]\.mesh: path '../escape.obj' leaves the scene"),
+    ],
+    ids=["missing-mesh", "zero-quaternion", "zero-scale", "nan", "unknown-field", "escape"],
+)
+def test_bad_input_is_rejected_whole(tmp_path, capsys, field, value, message):
+    path = write_scene(tmp_path / "scene")
+    (tmp_path / "escape.obj").write_text((tmp_path / "scene" / "laptop.obj").read_text())
+    data = json.loads((tmp_path / "scene" / "scene.json").read_text())
+    _mutate(data, field, value)
+    (tmp_path / "scene" / "scene.json").write_text(json.dumps(data))
+    out = tmp_path / "out"
+    with pytest.raises(SceneError, match=message):
+        build_scene(path, out, reconstructor=LookupReconstructor(), options=FAST)
+    assert main(["build", path, "-o", str(out), "--reconstructor", "rigid"]) == EXIT_INPUT
+    err = capsys.readouterr().err
+    assert "scene.json: objects[0]." in err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["escape.obj", "scene"]  # nothing written
+
+
+def test_unreadable_mesh_and_bad_json(tmp_path):
+    path = write_scene(tmp_path / "scene")
+    (tmp_path / "scene" / "laptop.obj").write_text("this is not a mesh\n")
+    with pytest.raises(SceneError, match=r"objects\[1\]\.mesh: 'laptop.obj' holds no triangles"):
+        build_scene(path, tmp_path / "out", reconstructor=LookupReconstructor(), options=FAST)
+    (tmp_path / "scene" / "scene.json").write_text('{"name": "x", ')
+    with pytest.raises(SceneError, match=r"scene\.json: not JSON: line 1"):
+        build_scene(path, tmp_path / "out", reconstructor=LookupReconstructor(), options=FAST)
+    assert not (tmp_path / "out").exists()
+
+
+def test_bad_options():
+    with pytest.raises(ValueError, match="formats"):
+        BuildOptions(formats=("usd", "gltf"))
+    with pytest.raises(ValueError, match="device"):
+        BuildOptions(device="tpu")
