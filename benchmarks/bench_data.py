@@ -1,22 +1,22 @@
 """Training-data throughput: objects per second for generation, fusing, and both in shards.
 
-    python benchmarks/bench_data.py [--count 12] [--workers 2]
+    python benchmarks/bench_data.py [--count 20] [--workers 2] [--categories all]
 
 Prints one table. Fusing at resolution 64 is the baseline of the same run;
-the ratio column is each row's objects/s over that baseline.
+the ratio column is each row's objects/s over that baseline. The load average
+is printed with it: on a shared machine the figures scale with the free cores.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import tempfile
 import time
 
 from objectrec.data import procedural
 from objectrec.data.observation import ObservationConfig, observe
 from objectrec.data.shards import DatasetSpec, plan, write_shards
-
-CATEGORIES = ("StorageFurniture", "Table", "Laptop", "Door", "Microwave", "Oven")
 
 
 def _rate(count: int, seconds: float) -> float:
@@ -25,10 +25,13 @@ def _rate(count: int, seconds: float) -> float:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    parser.add_argument("--count", type=int, default=12, help="objects per row")
+    parser.add_argument("--count", type=int, default=20, help="objects per row")
     parser.add_argument("--workers", type=int, default=2, help="processes for the shard row")
+    parser.add_argument(
+        "--categories", nargs="+", default=["all"], help="category names (default: all 20)"
+    )
     args = parser.parse_args()
-    categories = tuple(c for c in CATEGORIES if c in procedural.CATEGORIES)
+    categories = procedural.CATEGORIES if args.categories == ["all"] else tuple(args.categories)
     spec = DatasetSpec("train", categories, args.count)
     items = plan(spec)
 
@@ -49,6 +52,7 @@ def main() -> None:
             )
         )
 
+    load_before = ", ".join(f"{x:.1f}" for x in os.getloadavg())
     with tempfile.TemporaryDirectory() as out:
         t = time.perf_counter()
         write_shards(spec, out, workers=args.workers)
@@ -58,7 +62,9 @@ def main() -> None:
         )  # fmt: skip
 
     baseline = rows[1][2]
-    print(f"{args.count} objects of {', '.join(categories)}")
+    load = ", ".join(f"{x:.1f}" for x in os.getloadavg())
+    print(f"{args.count} objects of {len(categories)} categories")
+    print(f"{os.cpu_count()} cores, load average {load} (before the last row: {load_before})")
     print(f"{'stage':<44}{'procs':>6}{'objects/s':>12}{'vs fuse 64':>12}")
     for name, procs, rate in rows:
         print(f"{name:<44}{procs:>6}{rate:>12.2f}{rate / baseline:>11.2f}x")

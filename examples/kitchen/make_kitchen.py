@@ -1,5 +1,6 @@
 """Make ``examples/kitchen/``: a small scene like a single-image reconstructor's output.
 
+    pip install embreex   # trimesh's fast ray caster (its fallback needs tens of GB here)
     python examples/kitchen/make_kitchen.py
 
 Seven procedural objects (``objectrec.data.procedural``) stand in a kitchen:
