@@ -26,9 +26,12 @@ import hashlib
 import io
 import json
 import logging
+import os
 import subprocess
 import sys
+import threading
 from collections import OrderedDict
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -50,6 +53,7 @@ log = logging.getLogger(__name__)
 
 _CACHE_SIZE = 512
 _cache: OrderedDict[str, tuple[trimesh.Trimesh, ...]] = OrderedDict()
+_cache_lock = threading.Lock()
 
 
 @dataclass(frozen=True)
@@ -117,13 +121,15 @@ def decompose(
     """Convex pieces covering ``mesh`` (same frame), cached by content and settings."""
     config = config or CollisionConfig()
     key = _key(mesh, config)
-    if key in _cache:
-        _cache.move_to_end(key)
-        return _cache[key]
+    with _cache_lock:
+        if key in _cache:
+            _cache.move_to_end(key)
+            return _cache[key]
     pieces = _decompose(mesh, config)
-    _cache[key] = pieces
-    while len(_cache) > _CACHE_SIZE:
-        _cache.popitem(last=False)
+    with _cache_lock:
+        pieces = _cache.setdefault(key, pieces)
+        while len(_cache) > _CACHE_SIZE:
+            _cache.popitem(last=False)
     return pieces
 
 
@@ -207,12 +213,23 @@ def collision_pieces(link: Link) -> tuple[trimesh.Trimesh, ...]:
 
 
 def with_collision(
-    obj: ArticulatedObject, config: CollisionConfig | None = None
+    obj: ArticulatedObject, config: CollisionConfig | None = None, workers: int | None = None
 ) -> ArticulatedObject:
-    """``obj`` with every link's collision pieces computed (see :func:`decompose`)."""
+    """``obj`` with every link's collision pieces computed (see :func:`decompose`).
+
+    Links are decomposed concurrently, ``workers`` at a time (default: the CPU
+    count): CoACD runs in child processes, so threads suffice to keep every
+    core busy.
+    """
+    meshes = [link.mesh for link in obj.links if link.mesh is not None]
+    workers = max(1, min(workers or os.cpu_count() or 1, len(meshes)))
+    if workers > 1:
+        with ThreadPoolExecutor(max_workers=workers) as pool:
+            pieces = iter(list(pool.map(lambda m: decompose(m, config), meshes)))
+    else:
+        pieces = iter([decompose(m, config) for m in meshes])
     links = tuple(
-        link if link.mesh is None else replace(link, collision=decompose(link.mesh, config))
-        for link in obj.links
+        link if link.mesh is None else replace(link, collision=next(pieces)) for link in obj.links
     )
     return replace(obj, links=links)
 

@@ -74,7 +74,11 @@ class BuildOptions:
 
     formats: tuple[str, ...] = FORMATS
     decompose: bool = True
-    collision: CollisionConfig = field(default_factory=lambda: CollisionConfig(time_budget=20.0))
+    collision: CollisionConfig = field(
+        default_factory=lambda: CollisionConfig(
+            time_budget=10.0, mcts_iterations=20, resolution=500
+        )
+    )
     reconstructor: str = "auto"
     device: str = "cpu"
 

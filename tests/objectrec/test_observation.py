@@ -159,10 +159,21 @@ def test_canonicalize_maps_every_configuration():
         assert np.allclose(mesh.vertices, expected.vertices, atol=1e-9)
 
 
-def test_procedural_objects_fuse_to_one_surface():
+@pytest.mark.parametrize(
+    ("category", "variant"),
+    [("StorageFurniture", "wardrobe"), ("Safe", "dial"), ("Door", "lever"), ("Laptop", "open")],
+)
+def test_procedural_objects_fuse_to_one_surface_labelled_by_the_nearest_part(category, variant):
     procedural = pytest.importorskip("objectrec.data.procedural")
-    for category in ("StorageFurniture", "Laptop", "Door"):
-        obj = procedural.generate(category, 1)
-        obs = observe(obj, ObservationConfig(resolution=48, points=500))
-        assert obs.mesh.is_watertight, category
-        assert obs.labels.max() < len(obj.links)
+    obj = procedural.generate(category, 1, variant)
+    obs = observe(obj, ObservationConfig(resolution=64, points=800), seed=1)
+    assert obs.mesh.is_watertight and obs.mesh.body_count == 1, category
+    rest = _rest_in_obs_frame(obj, obs)
+    names = [link.name for link in obj.links]
+    pts = obs.points.astype(float)
+    dist = np.stack([trimesh.proximity.closest_point(m, pts)[1] for m in rest.values()], axis=1)
+    nearest = np.array([names.index(k) for k in rest])[dist.argmin(axis=1)]
+    assert (nearest == obs.labels).mean() >= 0.95
+    # every door, lid and screen shows its front, so it gets points
+    fronts = {k for k, link in enumerate(obj.links) if link.label in ("door", "screen")}
+    assert fronts and fronts <= set(np.unique(obs.labels).tolist())

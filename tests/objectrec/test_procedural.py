@@ -95,6 +95,7 @@ def objects():
 
 def test_registry_lists_enough_categories_and_variants():
     assert len(procedural.CATEGORIES) >= 20
+    assert list(procedural.PART_LABELS) == sorted(set(procedural.PART_LABELS))
     for category in procedural.CATEGORIES:
         names = procedural.variants(category)
         assert len(names) >= 3, category
@@ -131,7 +132,7 @@ def test_object_is_canonical_labelled_and_valid(objects, category, variant):
     size = np.asarray(obj.metadata["size_m"])
     np.testing.assert_allclose(size / size.max(), hi - lo, atol=1e-6)
     assert 0.05 < size.max() < 3.0  # realistic metres
-    assert all(isinstance(link.label, str) and link.label for link in obj.links)
+    assert all(link.label in procedural.PART_LABELS for link in obj.links)
     assert obj.is_articulated
     for joint in obj.movable_joints:
         if joint.type.limited:
@@ -169,6 +170,18 @@ def test_hinged_doors_open_outwards():
 def test_some_categories_have_kinematic_depth_two():
     deep = {c for c, v in ALL if procedural.generate(c, 0, v).depth() >= 2}
     assert {"Door", "Safe", "Lamp", "Suitcase"} <= deep
+
+
+def test_training_splits_never_plan_a_held_out_variant_and_test_plans_every_variant():
+    from objectrec.data.shards import DatasetSpec, plan
+
+    counts = max(len(procedural.variants(c)) for c in procedural.CATEGORIES)
+    n = len(procedural.CATEGORIES) * counts
+    for split in ("train", "val"):
+        for item in plan(DatasetSpec(split, procedural.CATEGORIES, 10 * n)):
+            assert item.variant in procedural.training_variants(item.category), item
+    test = {(it.category, it.variant) for it in plan(DatasetSpec("test", procedural.CATEGORIES, n))}
+    assert test == set(ALL)
 
 
 def test_helper_links_have_no_mesh_but_a_label():

@@ -14,7 +14,7 @@ carries a semantic ``label``, and ``metadata`` holds ``variant``, ``seed``,
 
 :data:`HELD_OUT_VARIANTS` names, per category, the variants the training split
 leaves out so that the test split measures generalisation to unseen
-structures; :func:`training_variants` is the rest. See docs/procedural.md.
+structures; :func:`training_variants` is the rest. See docs/data.md.
 """
 
 from __future__ import annotations
@@ -32,6 +32,7 @@ from .parts import Assembly, normalise
 __all__ = [
     "CATEGORIES",
     "HELD_OUT_VARIANTS",
+    "PART_LABELS",
     "generate",
     "training_variants",
     "variants",
@@ -64,6 +65,15 @@ _REGISTRY: dict[str, tuple[_Generator, tuple[str, ...]]] = {
 
 CATEGORIES: tuple[str, ...] = tuple(_REGISTRY)
 """Every category with a generator (PartNet-Mobility names)."""
+
+PART_LABELS: tuple[str, ...] = (
+    "arm", "base", "body", "button", "caster", "dial", "door", "drawer", "frame", "handle",
+    "helper", "knob", "lamp_head", "lever", "lid", "pedal", "rack", "sash", "screen", "seat",
+    "spout", "turntable", "wheel",
+)  # fmt: skip
+"""Every semantic label a generator gives a link, sorted: pass it as
+``ShardDataset(..., classes=PART_LABELS)`` so that class indices are the same in
+every split (by default a dataset indexes the labels found in its own shards)."""
 
 HELD_OUT_VARIANTS: Mapping[str, tuple[str, ...]] = MappingProxyType(
     {

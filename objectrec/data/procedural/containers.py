@@ -295,10 +295,11 @@ def kettle(rng: np.random.Generator, variant: str) -> Assembly:
     # spout towards -Y and a handle at +Y
     if variant == "gooseneck":
         meshes.append(cylinder((0, -r * 0.9, z0 + 0.03), (0, -r * 1.9, z0 + h * 1.05), 0.007, 10))
-    else:
-        meshes.append(
-            cylinder((0, -r * 0.9, z0 + h * 0.35), (0, -r * 1.4, z0 + h * 0.85), 0.012, 12)
-        )
+    else:  # a tapering spout rising from the lower front
+        p0, p1 = np.array([0, -r * 0.85, z0 + h * 0.3]), np.array([0, -r * 1.55, z0 + h * 0.88])
+        length = float(np.linalg.norm(p1 - p0))
+        profile = [(0, 0), (0.022, 0), (0.009, length), (0, length)]
+        meshes.append(lathe(profile, p0, (p1 - p0) / length, 14))
     yh = r * 1.02
     meshes += [
         box((-0.012, yh - 0.01, z0 + h * 0.2), (0.012, yh + 0.06, z0 + h * 0.28)),

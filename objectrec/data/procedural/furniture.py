@@ -18,8 +18,8 @@ STORAGE_VARIANTS = (
     "hutch",
 )
 TABLE_VARIANTS = ("apron", "pedestal", "door_pedestal", "side_table")
-OPEN_TOP_VARIANTS = ("door_cabinet", "doors_over_drawers", "sideboard")
-"""StorageFurniture variants that may be open-topped base units (no top slab, no top panel)."""
+BASE_UNIT_VARIANTS = ("door_cabinet", "doors_over_drawers", "sideboard")
+"""StorageFurniture variants that are sometimes kitchen base units (deep, no top panel)."""
 
 
 def _legs(rng, x0, x1, y0, y1, z1, size, round_legs: bool, inset=0.0) -> list:
@@ -123,15 +123,19 @@ def storage_furniture(rng: np.random.Generator, variant: str) -> Assembly:
     """Cabinets, chests, sideboards and wardrobes of doors, drawers and shelves."""
     (w0, w1), (d0, d1), (h0, h1) = _STORAGE_SIZE[variant]
     width, depth, height = rng.uniform(w0, w1), rng.uniform(d0, d1), rng.uniform(h0, h1)
+    # a kitchen base unit, as most of PartNet-Mobility's cabinets are: deep, counter
+    # height, waiting for its worktop (no top panel: the inside shows from above)
+    base_unit = variant in BASE_UNIT_VARIANTS and rng.random() < 0.4
+    if base_unit:
+        depth, height = rng.uniform(0.5, 0.65), rng.uniform(0.78, 0.95)
     style = random_style(rng)
     base, zb = _base(rng, width, depth)
-    top, tt = _top(rng, width, depth, height)
+    top, tt = ([], 0.0) if base_unit else _top(rng, width, depth, height)
     cols, rows, kinds = _storage_layout(rng, variant, width)
     t = rng.uniform(0.016, 0.025)
     yf, yb = -depth / 2, depth / 2
-    # a kitchen base unit without its worktop: no top panel, the inside shows from above
-    open_top = not tt and variant in OPEN_TOP_VARIANTS and rng.random() < 0.4
-    body = carcass(-width / 2, width / 2, yf, yb, zb, height - tt, t, cols, rows, open_top=open_top)
+    x0, x1 = -width / 2, width / 2
+    body = carcass(x0, x1, yf, yb, zb, height - tt, t, cols, rows, open_top=base_unit)
     asm = Assembly()
     fixed = []
     # the body goes first (the root); cells add fixed parts (shelves) to it
