@@ -79,16 +79,21 @@ class FrontPanelBaseline:
     area lies; faces within ``slab`` (a fraction of the object's depth) of it
     that face -Y, grouped into connected pieces, are panels; a panel with
     at least ``min_area`` of the front area becomes a part, together with the
-    faces in front of it (handles). A panel wider than tall is a drawer
-    (prismatic along -Y, up to ``drawer_travel`` of the depth), else a door
-    hinged on its vertical edge farther from the centre, opening outwards by up
-    to 90 degrees. Everything else is the fixed body.
+    faces in front of it (handles). A panel taller than wide is a door hinged
+    on its vertical edge farther from the centre; a wider one taller than
+    ``flap_height`` of the object is a flap hinged on its bottom edge (as is
+    any panel that tall on an object of a category in ``flap_categories``:
+    oven and dishwasher doors); both open outwards by up to 90 degrees. Any other
+    panel is a drawer (prismatic along -Y, up to ``drawer_travel`` of the
+    depth). Everything else is the fixed body.
     """
 
     name: str = "front-panels"
     slab: float = 0.03
     min_area: float = 0.05
     drawer_travel: float = 0.6
+    flap_height: float = 0.4
+    flap_categories: tuple[str, ...] = ("Dishwasher", "Oven")
 
     def reconstruct(
         self, mesh: trimesh.Trimesh, *, category: str | None = None
@@ -133,7 +138,17 @@ class FrontPanelBaseline:
             pts = mesh.vertices[mesh.faces[panels[k]]].reshape(-1, 3)
             plo, phi = pts.min(0), pts.max(0)
             width, height = phi[0] - plo[0], phi[2] - plo[2]
-            if width > height:
+            tall = height > self.flap_height * float(hi[2] - lo[2])
+            if tall and (width > height or category in self.flap_categories):
+                # rotating about +X turns the top edge towards -Y: the flap opens outwards
+                pivot = np.array([(plo[0] + phi[0]) / 2, plo[1], plo[2]])
+                joint_type, axis, limits, label = (
+                    JointType.REVOLUTE,
+                    (1.0, 0.0, 0.0),
+                    (0.0, np.pi / 2),
+                    "flap",
+                )
+            elif width > height:
                 pivot = (plo + phi) / 2
                 joint_type, axis, limits, label = (
                     JointType.PRISMATIC,

@@ -20,7 +20,8 @@ The built-in baselines are always there. Others are found in three ways:
 
 A factory is called with the keyword options of ``create(name, **options)``
 (``--option KEY=VALUE`` on the command line; none by default) and returns an
-object that satisfies :class:`~objectrec.Reconstructor`.
+object that satisfies :class:`objectrec.protocol.Reconstructor`
+(``objectrec.ReconstructorProtocol``).
 """
 
 from __future__ import annotations
@@ -119,6 +120,10 @@ def create(name: str, **options) -> Reconstructor:
         made = factory(**options)
     except TypeError as e:
         raise UnknownReconstructor(f"reconstructor {name!r}: bad options {options}: {e}") from e
+    except Exception as e:  # e.g. a network whose checkpoint is missing
+        raise UnknownReconstructor(
+            f"reconstructor {name!r}: cannot be made ({type(e).__name__}: {e})"
+        ) from e
     if not isinstance(made, Reconstructor):
         raise UnknownReconstructor(
             f"reconstructor {name!r}: {factory!r} returned {type(made).__name__}, which has no "

@@ -10,13 +10,15 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import trimesh
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from assetio import ArticulatedObject, JointType, examples
+from assetio import ArticulatedObject, JointType, examples, joint_axes, link_meshes
 from objectrec.eval import (
     POINT_LABELS_KEY,
     EvalConfig,
+    FrontPanelBaseline,
     OracleBaseline,
     RigidBaseline,
     axis_error,
@@ -31,7 +33,7 @@ from objectrec.eval import (
 )
 from objectrec.eval.cli import main
 
-PARTNET_DEV = Path("/work/shared/data/partnet-dev")
+PARTNET_DEV = Path(__file__).resolve().parents[2] / ".." / "shared" / "data" / "partnet-dev"
 FAST = EvalConfig(points=3000, surface_samples=8000)
 
 
@@ -341,11 +343,27 @@ def test_cli_rejects_unknown_names(tmp_path, capsys):
     reason="procedural generators or shards not there yet",
 )
 def test_cli_on_a_tiny_procedural_split(tmp_path):
-    out = tmp_path / "proc"
-    argv = ["-r", "oracle", "-d", "procedural:test", "--per-category", "1", "--limit", "2"]
-    assert main([*argv, "-o", str(out), *_QUICK]) == 0
-    overall = json.loads((out / "metrics.json").read_text())["summary"]["overall"]
-    assert overall["objects"] == 2 and overall["type_acc"] == 1.0 and overall["miou"] == 1.0
+    overall = {}
+    for name in ("oracle", "rigid"):
+        out = tmp_path / name
+        argv = ["-r", name, "-d", "procedural:test", "--per-category", "1", "--limit", "2"]
+        assert main([*argv, "-o", str(out), *_QUICK]) == 0
+        overall[name] = json.loads((out / "metrics.json").read_text())["summary"]["overall"]
+    _check_oracle_beats_rigid(overall["oracle"], overall["rigid"], objects=2)
+
+
+def _check_oracle_beats_rigid(oracle: dict, rigid: dict, objects: int) -> None:
+    for o in (oracle, rigid):
+        assert o["objects"] == objects and o["failed"] == 0
+    assert (oracle["cd"], oracle["fscore"], oracle["type_acc"]) == (0.0, 1.0, 1.0)
+    assert (oracle["axis_err"], oracle["miou"]) == (0.0, 1.0)
+    # pivot error is None (JSON null) when no object has a revolute/continuous part
+    assert (oracle["pivot_err"], rigid["pivot_err"]) in ((0.0, 1.0), (None, None))
+    assert oracle["n_missed"] == oracle["n_spurious"] == 0
+    assert rigid["cd"] > 0 and rigid["fscore"] < 1 and rigid["type_acc"] < 1
+    assert rigid["axis_err"] == pytest.approx(math.pi / 2) and rigid["miou"] < 1
+    assert rigid["n_pred_parts"] == rigid["n_matched"] == objects
+    assert rigid["n_missed"] == oracle["n_gt_parts"] - objects
 
 
 @pytest.mark.skipif(
@@ -357,11 +375,14 @@ def test_cli_on_partnet_dev_subset(tmp_path):
     subset.mkdir()
     for name in ("Door_9128", "StorageFurniture_45001"):
         (subset / name).symlink_to(PARTNET_DEV / name)
-    out = tmp_path / "out"
-    assert main(["-r", "oracle", "-d", f"partnet:{subset}", "-o", str(out), *_QUICK]) == 0
-    overall = json.loads((out / "metrics.json").read_text())["summary"]["overall"]
-    assert overall["objects"] == 2 and overall["failed"] == 0
-    assert overall["cd"] == 0.0 and overall["type_acc"] == 1.0 and overall["miou"] == 1.0
+    overall = {}
+    for name in ("oracle", "rigid"):
+        out = tmp_path / name
+        assert main(["-r", name, "-d", f"partnet:{subset}", "-o", str(out), *_QUICK]) == 0
+        overall[name] = json.loads((out / "metrics.json").read_text())["summary"]["overall"]
+        assert "| Door | 1 |" in (out / "table.md").read_text()
+    _check_oracle_beats_rigid(overall["oracle"], overall["rigid"], objects=2)
+    assert overall["oracle"]["pivot_err"] == 0.0  # two doors with revolute hinges
 
 
 # --- plugging in a reconstructor ----------------------------------------------
@@ -409,10 +430,20 @@ def test_a_registered_reconstructor_runs_with_options(tmp_path):
 
 
 def test_bad_reconstructor_options_are_reported(tmp_path, capsys):
-    from objectrec.eval import create
+    from objectrec.eval import create, register
 
     with pytest.raises(KeyError, match="bad options"):
         create("rigid", nonsense=1)
+
+    def no_weights():
+        raise FileNotFoundError("weights/config.json")
+
+    register("test-no-weights", no_weights)
+    with pytest.raises(KeyError, match=r"cannot be made \(FileNotFoundError: weights/config.json"):
+        create("test-no-weights")
+    register("test-not-one", object)
+    with pytest.raises(KeyError, match="has no 'name'"):
+        create("test-not-one")
     assert main(["-r", "rigid", "-O", "nokey", "-d", "examples", "-o", str(tmp_path)]) == 2
     assert "expected KEY=VALUE" in capsys.readouterr().err
 
@@ -451,3 +482,27 @@ def test_summary_averages_objects_and_adds_the_papers_seven_classes(cabinet_samp
     first = [line.split(" | ")[0] for line in table[: table.index("")]]
     assert first[2:] == ["| Laptop", "| StorageFurniture", "| *7 classes*", "| **Overall**"]
     assert summary["confusion"]["matrix"][1] == [0, 0, 0, 0, 3]  # three hinges, all missed
+
+
+def _open_box_with_panel() -> trimesh.Trimesh:
+    """A 0.6 x 0.6 x 0.8 box open at the front (-Y), closed by a 0.56 x 0.7 panel."""
+    body = trimesh.creation.box((0.6, 0.6, 0.8))
+    body.update_faces(body.face_normals[:, 1] > -0.9)
+    panel = trimesh.creation.box((0.56, 0.02, 0.7))
+    panel.apply_translation((0.0, -0.31, 0.0))
+    return trimesh.util.concatenate([body, panel])
+
+
+@pytest.mark.parametrize(
+    ("category", "axis", "pivot_z"),
+    [(None, (0.0, 0.0, 1.0), 0.0), ("Oven", (1.0, 0.0, 0.0), -0.35)],
+)
+def test_front_panels_hinges_a_panel_by_its_category(category, axis, pivot_z):
+    pred = FrontPanelBaseline().reconstruct(_open_box_with_panel(), category=category)
+    assert [j.type for j in pred.joints] == [JointType.REVOLUTE]
+    pivot, direction = joint_axes(pred)[pred.joints[0].name]
+    assert axis_error(direction, axis) == pytest.approx(0.0, abs=1e-9)
+    assert pivot[2] == pytest.approx(pivot_z) and pivot[1] == pytest.approx(-0.32)
+    # opening moves the panel out of the box (towards -Y)
+    panel = link_meshes(pred, motion_states(pred)[-1])[pred.joints[0].child]
+    assert panel.bounds[0][1] < -0.32 - 0.2
