@@ -5,6 +5,8 @@
     scenekit build --cluster tcp://HOST:8786 scenes/*/scene.json -o out/
     scenekit validate out/scene.usda             # validators, physics parse, Newton, per object
     scenekit info out/                           # a summary of a build
+    scenekit render out/ --states 6              # out/previews/<id>.png
+    scenekit view out/ --port 8080               # a web page with a slider per joint
     scenekit schema                              # the JSON Schema of scene.json
     scenekit import sam3d DIR -o scene.json      # from SAM 3D Objects' outputs
     scenekit import midi output.glb -o scene.json
@@ -54,6 +56,7 @@ def _options(args):
         decompose=not args.no_collision_decomposition,
         reconstructor=args.reconstructor,
         device=args.device,
+        previews=args.previews,
     )
 
 
@@ -232,6 +235,39 @@ def _cmd_info(args) -> int:
     return EXIT_OK
 
 
+def _cmd_render(args) -> int:
+    from .render import render_build
+
+    if not (args.out / "report.json").is_file():
+        print(f"scenekit render: {args.out} is not a scenekit build folder", file=sys.stderr)
+        return EXIT_INPUT
+    try:
+        paths = render_build(args.out, args.object, states=args.states, size=args.size)
+    except (KeyError, ValueError) as e:
+        print(f"scenekit render: {e}", file=sys.stderr)
+        return EXIT_USAGE
+    for p in paths:
+        print(p)
+    return EXIT_OK
+
+
+def _cmd_view(args) -> int:
+    import time
+
+    from .viewer import SceneViewer
+
+    if not (args.out / "report.json").is_file():
+        print(f"scenekit view: {args.out} is not a scenekit build folder", file=sys.stderr)
+        return EXIT_INPUT
+    viewer = SceneViewer(args.out, host=args.host, port=args.port)
+    print(f"scenekit view: http://{args.host}:{viewer.port} (Ctrl-C stops)", flush=True)
+    try:
+        while True:
+            time.sleep(3600)
+    finally:
+        viewer.close()
+
+
 def _cmd_schema(args) -> int:
     from assetio.scene import json_schema
 
@@ -327,12 +363,26 @@ def _parser() -> argparse.ArgumentParser:
     b.add_argument(
         "--allow-partial", action="store_true", help="exit 0 even if some objects failed"
     )
+    b.add_argument("--previews", action="store_true", help="also render previews/<id>.png")
     b.set_defaults(run=_cmd_build)
 
     v = sub.add_parser("validate", help="check a built stage in USD validators and Newton")
     v.add_argument("stage", type=Path)
     v.add_argument("--seconds", type=float, default=1.0, help="simulated time")
     v.set_defaults(run=_cmd_validate)
+
+    r = sub.add_parser("render", help="render each object at several states (PNG)")
+    r.add_argument("out", type=Path, help="a build folder")
+    r.add_argument("--object", help="only this object id")
+    r.add_argument("--states", type=int, default=6)
+    r.add_argument("--size", type=int, default=240, help="pixels per state")
+    r.set_defaults(run=_cmd_render)
+
+    w = sub.add_parser("view", help="a web page with a slider per joint (viser)")
+    w.add_argument("out", type=Path, help="a build folder")
+    w.add_argument("--host", default="127.0.0.1")
+    w.add_argument("--port", type=int, default=8080)
+    w.set_defaults(run=_cmd_view)
 
     i = sub.add_parser("info", help="summarise a build folder")
     i.add_argument("out", type=Path)

@@ -44,6 +44,7 @@ from assetio import ArticulatedObject, JointType, Link, Placed, place
 from assetio.collision import CollisionConfig, with_collision
 from assetio.errors import SceneError
 from assetio.scene import Scene, SceneObject, load_scene
+from assetio.transforms import quat_wxyz
 from objectrec.protocol import Reconstructor
 
 from .reconstructors import get_reconstructor
@@ -70,6 +71,8 @@ class BuildOptions:
             them) or ``"auto"``: the shipped network when it is installed,
             else ``rigid``. Ignored when :func:`build_scene` gets an instance.
         device: ``"cpu"`` or ``"cuda"``, for reconstructors that take one.
+        previews: render ``previews/<id>.png`` (each object at six states; see
+            :mod:`scenekit.render`) and link them in the report. Needs ``urdf``.
     """
 
     formats: tuple[str, ...] = FORMATS
@@ -81,11 +84,14 @@ class BuildOptions:
     )
     reconstructor: str = "auto"
     device: str = "cpu"
+    previews: bool = False
 
     def __post_init__(self) -> None:
         unknown = sorted(set(self.formats) - set(FORMATS))
         if unknown or not self.formats:
             raise ValueError(f"formats: {unknown or 'none'} (choose from {', '.join(FORMATS)})")
+        if self.previews and "urdf" not in self.formats:
+            raise ValueError("previews are rendered from the URDFs: add urdf to formats")
         if self.device not in ("cpu", "cuda"):
             raise ValueError(f"device must be 'cpu' or 'cuda', got {self.device!r}")
 
@@ -97,6 +103,9 @@ class ObjectReport:
     id: str
     status: str  # "articulated" | "rigid" | "failed"
     category: str | None
+    pose: dict[str, Any] = field(default_factory=dict)  # rigid: rotation wxyz, translation
+    source_mesh: str | None = None  # the scene's input mesh (absolute path)
+    preview: str | None = None  # out-relative path of the contact sheet, with --previews
     parts: list[dict[str, Any]] = field(default_factory=list)
     joints: list[dict[str, Any]] = field(default_factory=list)
     timings: dict[str, float] = field(default_factory=dict)
@@ -148,6 +157,7 @@ def build_scene(
     placed, reports = [], []
     for obj in scene.objects:
         p, report = _build_object(obj, meshes[obj.id], reconstructor, options, progress)
+        report.source_mesh = str(scene.path(obj.mesh))
         placed.append(p)
         reports.append(report)
 
@@ -165,6 +175,13 @@ def build_scene(
             files=files,
         )
         (staging / "report.json").write_text(json.dumps(report.to_json(), indent=2) + "\n")
+        if options.previews:
+            from .render import render_build
+
+            for r, path in zip(reports, render_build(staging), strict=True):
+                r.preview = str(path.relative_to(staging))
+                report.files.append(r.preview)
+            (staging / "report.json").write_text(json.dumps(report.to_json(), indent=2) + "\n")
         _publish(staging, out)
     except BaseException:
         shutil.rmtree(staging, ignore_errors=True)
@@ -235,6 +252,11 @@ def _build_object(
     progress(obj.id, "place")
     placed = place(result, obj.pose.to_pose(), id=obj.id, fixed_base=obj.physics.fixed_base)
     report.parts, report.joints = _describe(placed)
+    report.pose = {
+        "rotation": quat_wxyz(placed.transform[:3, :3]).tolist(),
+        "translation": placed.transform[:3, 3].tolist(),
+        "scale": obj.pose.scale,  # baked into every exported part; the input mesh's scale
+    }
     return placed, report
 
 
