@@ -6,8 +6,8 @@ The object is the shipped 5-link cabinet (a body, two doors, two drawers).
 Every case runs in its own child process, which imports its libraries, warms
 up once, then times ``--reps`` runs and reports the median wall time and the
 peak resident memory (``ru_maxrss``), in all and above what the process held
-once its libraries were imported (the work's own share), and the largest
-peak of its child processes (CoACD runs in one, see ``assetio.collision``).
+once its libraries were imported (the work's own share). CoACD runs in child
+processes (see ``assetio.collision``) whose memory is not counted here.
 
 Cases, for 1 object and for 20 (ours: one stage of 20 placed cabinets; the
 baseline: 20 conversions, one robot per call, as it works):
@@ -42,16 +42,15 @@ REPO = Path(__file__).resolve().parents[1]
 
 _PRELUDE = """
 import json, resource, statistics, sys, time
-def rss(who=resource.RUSAGE_SELF):
-    return resource.getrusage(who).ru_maxrss / 1024
+def rss():
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
 def measure(work, reps, before=lambda: None):
     imported = rss(); before(); work(); times = []
     for _ in range(reps):
         before(); t = time.perf_counter(); work(); times.append(time.perf_counter() - t)
     peak = rss()
     print(json.dumps({"seconds": statistics.median(times), "peak_mib": peak,
-                      "work_mib": peak - imported,
-                      "child_mib": rss(resource.RUSAGE_CHILDREN)}))
+                      "work_mib": peak - imported}))
 """
 
 _OURS = """
@@ -161,16 +160,13 @@ def main() -> None:
                     )
                 )
 
-    print(
-        "| case | objects | seconds | x baseline | peak MiB | x baseline | work MiB "
-        "| CoACD child MiB |"
-    )
-    print("|---|---:|---:|---:|---:|---:|---:|---:|")
+    print("| case | objects | seconds | x baseline | peak MiB | x baseline | work MiB |")
+    print("|---|---:|---:|---:|---:|---:|---:|")
     for case, count, r, base in rows:
         print(
             f"| {case} | {count} | {r['seconds']:.3f} | {r['seconds'] / base['seconds']:.2f} "
             f"| {r['peak_mib']:.0f} | {r['peak_mib'] / base['peak_mib']:.2f} "
-            f"| {r['work_mib']:.1f} | {r['child_mib']:.0f} |"
+            f"| {r['work_mib']:.1f} |"
         )
 
 
