@@ -13,8 +13,8 @@ observation of ``objectrec.data.observation.observe``, decimated), and a pose
 marked ``articulated: false`` (the rigid object of the scene).
 
 A pinhole camera (640 x 480, f = 560 px) at (0.3, -3.4, 1.7) m looks at
-(0, 0.6, 0.6) m. ``image.png`` and ``masks/<id>.png`` are rendered by casting
-one ray per pixel at the posed meshes (trimesh's ray intersector): Lambert
+(0, 0.6, 0.6) m. ``image.png`` and ``masks/<id>.png`` are rendered by
+:func:`assetio.render.render` (one ray per pixel at the posed meshes): Lambert
 shading for the image, first-hit object for the masks.
 """
 
@@ -27,6 +27,7 @@ import numpy as np
 import trimesh
 from PIL import Image
 
+from assetio.render import PinholeCamera, render
 from assetio.transforms import axis_angle, quat_wxyz
 from objectrec.data import procedural
 from objectrec.data.observation import ObservationConfig, observe
@@ -47,6 +48,10 @@ RIGID = {"table"}
 WIDTH, HEIGHT, FOCAL = 640, 480, 560.0
 EYE, TARGET = np.array([0.3, -3.4, 1.7]), np.array([0.0, 0.6, 0.6])
 FACES = 6000
+PALETTE = [
+    (0.85, 0.86, 0.88), (0.75, 0.78, 0.80), (0.30, 0.30, 0.32), (0.72, 0.55, 0.38),
+    (0.20, 0.20, 0.22), (0.62, 0.45, 0.30), (0.55, 0.57, 0.60),
+]  # fmt: skip
 
 
 def _objects():
@@ -66,39 +71,12 @@ def _objects():
 
 
 def _render(placed):
+    camera = PinholeCamera(tuple(EYE), tuple(TARGET), WIDTH, HEIGHT, FOCAL)
     meshes = [
         trimesh.Trimesh(world, mesh.faces, process=False) for *_, mesh, _, _, _, world in placed
     ]
-    scene = trimesh.util.concatenate(meshes)
-    owner = np.concatenate([np.full(len(m.faces), k) for k, m in enumerate(meshes)])
-    forward = (TARGET - EYE) / np.linalg.norm(TARGET - EYE)
-    right = np.cross(forward, [0.0, 0.0, 1.0])
-    right /= np.linalg.norm(right)
-    up = np.cross(right, forward)
-    j, i = np.mgrid[0:HEIGHT, 0:WIDTH]
-    u = (i + 0.5 - WIDTH / 2) / FOCAL
-    v = (j + 0.5 - HEIGHT / 2) / FOCAL
-    dirs = forward + u[..., None] * right - v[..., None] * up
-    dirs = (dirs / np.linalg.norm(dirs, axis=-1, keepdims=True)).reshape(-1, 3)
-    hit = scene.ray.intersects_first(np.broadcast_to(EYE, dirs.shape), dirs)
-    ids = np.where(hit >= 0, owner[np.maximum(hit, 0)], -1).reshape(HEIGHT, WIDTH)
-    normals = scene.face_normals[np.maximum(hit, 0)]
-    light = np.array([0.4, -0.7, 0.6]) / np.linalg.norm([0.4, -0.7, 0.6])
-    shade = 0.35 + 0.65 * np.abs(normals @ light)
-    palette = np.array(
-        [
-            (0.85, 0.86, 0.88),
-            (0.75, 0.78, 0.80),
-            (0.30, 0.30, 0.32),
-            (0.72, 0.55, 0.38),
-            (0.20, 0.20, 0.22),
-            (0.62, 0.45, 0.30),
-            (0.55, 0.57, 0.60),
-        ]
-    )
-    rgb = palette[np.maximum(ids, 0).ravel()] * shade[:, None]
-    rgb[(ids < 0).ravel()] = (0.93, 0.91, 0.86)  # wall and floor
-    image = (np.clip(rgb, 0, 1) * 255).astype(np.uint8).reshape(HEIGHT, WIDTH, 3)
+    image, ids = render(meshes, PALETTE[: len(meshes)], camera)
+    image[ids < 0] = (237, 232, 219)  # wall and floor
     return image, ids
 
 
