@@ -131,7 +131,10 @@ def validate_stage(path: str | os.PathLike, seconds: float = 1.0) -> list[Object
 def _moving_mass(stage, body: str) -> float:
     from pxr import UsdPhysics
 
-    mass = UsdPhysics.MassAPI(stage.GetPrimAtPath(body)).GetMassAttr().Get()
+    prim = stage.GetPrimAtPath(body) if body else None
+    if not prim:
+        return 1.0
+    mass = UsdPhysics.MassAPI(prim).GetMassAttr().Get()
     return float(mass) if mass and mass > 0 else 1.0
 
 

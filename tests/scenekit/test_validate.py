@@ -1,0 +1,53 @@
+"""scenekit validate: a verdict per object from validators, the physics parser and Newton."""
+
+from __future__ import annotations
+
+import pytest
+
+from scenekit import BuildOptions, build_scene
+from scenekit.cli import EXIT_INVALID, EXIT_OK, main
+from scenekit.validate import validate_stage
+
+from .conftest import LookupReconstructor
+
+pytestmark = pytest.mark.sim
+
+
+@pytest.fixture(scope="module")
+def stage(tmp_path_factory):
+    pytest.importorskip("newton")
+    from .conftest import write_scene
+
+    root = tmp_path_factory.mktemp("validate")
+    build_scene(write_scene(root / "scene"), root / "out", reconstructor=LookupReconstructor(),
+                options=BuildOptions(decompose=False, formats=("usd",)))  # fmt: skip
+    return root / "out" / "scene.usda"
+
+
+def test_every_object_passes_and_first_joints_move(stage):
+    verdicts = {v.id: v for v in validate_stage(stage)}
+    assert set(verdicts) == {"cab", "lap", "door"}
+    for v in verdicts.values():
+        assert v.ok, (v.id, v.checks, v.notes)
+    cab = verdicts["cab"].driven
+    assert cab["joint"].startswith("/World/Objects/cab/joints/")
+    assert abs(cab["reached"] - cab["target"]) <= 0.5 * abs(cab["target"])
+    assert verdicts["door"].driven is None  # rigid: nothing to drive
+
+
+def test_a_broken_joint_fails_its_object_only(stage, tmp_path, capsys):
+    from pxr import Sdf, Usd, UsdPhysics
+
+    broken = tmp_path / "broken.usda"
+    s = Usd.Stage.Open(str(stage))
+    s.GetRootLayer().Export(str(broken))
+    s = Usd.Stage.Open(str(broken))
+    joint = UsdPhysics.Joint(s.GetPrimAtPath("/World/Objects/lap/joints/lid_hinge"))
+    joint.GetBody1Rel().SetTargets([Sdf.Path("/World/Objects/lap/nowhere")])
+    s.GetRootLayer().Save()
+    verdicts = {v.id: v for v in validate_stage(broken)}
+    assert not verdicts["lap"].ok and not verdicts["lap"].checks["physics"]
+    assert verdicts["cab"].checks["physics"] and verdicts["door"].checks["physics"]
+    assert main(["validate", str(broken)]) == EXIT_INVALID
+    assert main(["validate", str(stage)]) == EXIT_OK
+    assert main(["validate", str(tmp_path / "missing.usda")]) != EXIT_OK
