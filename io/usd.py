@@ -186,7 +186,9 @@ def _author_object(stage: Usd.Stage, root: Sdf.Path, placed: Placed, options: Us
     prim.CreateAttribute("scenekit:name", Sdf.ValueTypeNames.String).Set(obj.name)
     if obj.category:
         prim.CreateAttribute("scenekit:category", Sdf.ValueTypeNames.String).Set(obj.category)
-    if obj.is_articulated:
+    if obj.is_articulated or placed.fixed_base:
+        # a rigid object welded to the world is a one-body articulation: simulators
+        # then keep its root joint inside an articulation rather than loose
         UsdPhysics.ArticulationRootAPI.Apply(prim)
 
     link_names = safe_names([link.name for link in obj.links], reserved=_RESERVED)

@@ -62,7 +62,8 @@ def test_build_places_every_object_where_the_scene_says(scene_path, tmp_path):
         assert np.allclose(lo, want_lo, atol=1e-4) and np.allclose(hi, want_hi, atol=1e-4), oid
     parsed = UsdPhysics.UsdPhysicsLoadStageFromPrimRange(stage, ["/World"])
     roots = sorted(str(p) for p in parsed[UsdPhysics.ObjectType.Articulation][0])
-    assert roots == ["/World/Objects/cab", "/World/Objects/lap"]
+    # the laptop is jointed; the door, rigid, is welded to the world
+    assert roots == ["/World/Objects/cab", "/World/Objects/door", "/World/Objects/lap"]
 
 
 def test_report_gives_world_frame_joints(scene_path, tmp_path):
