@@ -346,6 +346,12 @@ class ArticulatedObject:
     category: str | None = None
     metadata: Mapping[str, Any] = field(default_factory=dict)
 
+    def __reduce__(self):
+        # The read-only metadata view does not pickle; rebuild (and re-validate) from a dict,
+        # so objects travel to worker processes (process pools, Dask).
+        fields = {f: getattr(self, f) for f in ("name", "links", "joints", "category")}
+        return (_rebuild, (fields, dict(self.metadata)))
+
     def __post_init__(self) -> None:
         if not isinstance(self.name, str) or not self.name:
             raise ModelError(f"object name must be a non-empty string, got {self.name!r}")
@@ -497,3 +503,7 @@ def _unique(names: Iterable[str], message: str) -> None:
         if name in seen:
             raise ModelError(f"{message} {name!r}")
         seen.add(name)
+
+
+def _rebuild(fields: dict, metadata: dict) -> ArticulatedObject:
+    return ArticulatedObject(**fields, metadata=metadata)

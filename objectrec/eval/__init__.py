@@ -2,7 +2,8 @@
 
 Score one prediction with :func:`evaluate_object`; a reconstructor on a
 dataset with :func:`evaluate_dataset`, and write the run's files with
-:func:`write_report`. ``objectrec eval`` wraps all three (docs/eval.md).
+:func:`write_report`; draw the worst cases with :func:`write_worst_cases`.
+``objectrec eval`` wraps them all (docs/eval.md).
 """
 
 from .baselines import FrontPanelBaseline, OracleBaseline, RigidBaseline
@@ -16,6 +17,7 @@ from .registry import available, create, register
 from .report import summarize, write_report
 from .runner import ObjectResult, evaluate_dataset, evaluate_sample
 from .samples import EvalSample, observe
+from .worst import render_case, worst_order, write_worst_cases
 
 __all__ = [
     "POINT_LABELS_KEY",
@@ -49,6 +51,9 @@ __all__ = [
     "observe",
     "open_dataset",
     "register",
+    "render_case",
     "summarize",
+    "worst_order",
     "write_report",
+    "write_worst_cases",
 ]

@@ -4,7 +4,8 @@
         --per-category 2 --out runs/rigid
 
 writes ``metrics.json``, ``table.md``, ``objects.csv``, ``categories.png`` and
-``errors.png`` under ``--out`` (see docs/eval.md).
+``errors.png`` under ``--out``, and with ``--worst N`` pictures of the N worst
+objects under ``--out/worst/`` (see docs/eval.md).
 """
 
 from __future__ import annotations
@@ -22,6 +23,7 @@ from .metrics import EvalConfig
 from .report import write_report
 from .runner import evaluate_dataset
 from .samples import DEFAULT_OBSERVATION_POINTS
+from .worst import write_worst_cases
 
 log = logging.getLogger("objectrec.eval")
 
@@ -74,6 +76,15 @@ def _parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--no-merge-fixed", action="store_true", help="score every link as a part")
     p.add_argument("--seed", type=int, default=0, help="seed of every sampling")
+    p.add_argument(
+        "--worst",
+        type=int,
+        default=0,
+        metavar="N",
+        help="draw the N objects with the lowest F-score (ties: highest axis error) as "
+        "worst/<rank>_<category>_<object>.png, prediction beside truth, at rest and open "
+        "(default 0: none)",
+    )
     p.add_argument("-v", "--verbose", action="count", default=0)
     return p
 
@@ -102,6 +113,9 @@ def main(argv: list[str]) -> int:
         reconstructor = registry.create(args.reconstructor, **options)
     except (ValueError, registry.UnknownReconstructor) as e:
         sys.stderr.write(f"objectrec eval: {e}\n")
+        return 2
+    if args.worst < 0:
+        sys.stderr.write(f"objectrec eval: --worst {args.worst}: expected N >= 0\n")
         return 2
     try:
         dataset = open_dataset(
@@ -140,9 +154,15 @@ def main(argv: list[str]) -> int:
             bar.update(task, completed=done, description=f"{reconstructor.name}: {result.name}")
 
         results = evaluate_dataset(
-            reconstructor, dataset, config=config, workers=args.workers, progress=progress
+            reconstructor,
+            dataset,
+            config=config,
+            workers=args.workers,
+            progress=progress,
+            keep_worst=args.worst,
         )
     wall = time.perf_counter() - t0
+    worst = write_worst_cases(args.out, results)
     meta = {
         "reconstructor": reconstructor.name,
         "reconstructor_spec": args.reconstructor,
@@ -154,6 +174,7 @@ def main(argv: list[str]) -> int:
         "observation": "plain" if args.plain else "fused",
         "observation_points": args.obs_points,
         "config": {k: getattr(config, k) for k in config.__dataclass_fields__},
+        "worst": worst,
     }
     summary = write_report(
         args.out, results, meta=meta, title=f"{reconstructor.name} on {args.dataset}"
@@ -164,6 +185,6 @@ def main(argv: list[str]) -> int:
         f"in {wall:.1f} s; CD {o['cd']:.4f}, F {o['fscore']:.3f}, type acc "
         f"{o['type_acc']:.3f}, axis {o['axis_err']:.3f} rad, pivot {o['pivot_err']:.3f}, "
         f"mIoU {o['miou']:.3f}\nwrote {args.out}/metrics.json, table.md, objects.csv, "
-        "categories.png, errors.png\n"
+        "categories.png, errors.png" + (f", worst/ ({len(worst)} images)" if worst else "") + "\n"
     )
     return 1 if o["failed"] == o["objects"] else 0

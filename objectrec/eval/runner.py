@@ -6,6 +6,12 @@ bar; it calls ``progress(done, total, result)`` after each object. With
 reconstructor are pickled to them; each worker builds its own samples).
 Results come back in dataset order whatever the number of workers, and are
 the same for any number of workers (every sampling is seeded).
+
+With ``keep_worst=N`` the results of the N worst-scored objects (the order of
+:func:`.worst.worst_order`) also carry the prediction and the truth, in the
+frame the metrics used, for :func:`.worst.write_worst_cases`. Only those N are
+held: a result that drops out of the N worst loses its objects as soon as a
+worse one arrives.
 """
 
 from __future__ import annotations
@@ -15,7 +21,7 @@ import math
 import time
 from collections.abc import Callable
 from concurrent.futures import ProcessPoolExecutor, as_completed
-from dataclasses import dataclass
+from dataclasses import dataclass, field, replace
 
 from assetio import ArticulatedObject, AssetError
 from objectrec.protocol import ReconstructionError, Reconstructor
@@ -24,6 +30,7 @@ from .datasets import Dataset
 from .matching import LabelError
 from .metrics import EvalConfig, ObjectMetrics, evaluate_object
 from .samples import EvalSample
+from .worst import worst_order
 
 __all__ = ["ObjectResult", "evaluate_dataset", "evaluate_sample", "reconstruct_sample"]
 
@@ -42,6 +49,8 @@ class ObjectResult:
         eval_seconds: wall time of scoring it.
         metrics: the scores, or None when it failed.
         error: why it failed (the reconstructor or the scoring raised), or None.
+        prediction, truth: the predicted and true objects in the observation's
+            frame, kept only when asked (``keep=True``, ``keep_worst``), else None.
     """
 
     name: str
@@ -50,6 +59,8 @@ class ObjectResult:
     eval_seconds: float
     metrics: ObjectMetrics | None
     error: str | None = None
+    prediction: ArticulatedObject | None = field(default=None, repr=False, compare=False)
+    truth: ArticulatedObject | None = field(default=None, repr=False, compare=False)
 
     @property
     def ok(self) -> bool:
@@ -66,9 +77,16 @@ def reconstruct_sample(reconstructor: Reconstructor, sample: EvalSample) -> Arti
 
 
 def evaluate_sample(
-    reconstructor: Reconstructor, sample: EvalSample, config: EvalConfig | None = None
+    reconstructor: Reconstructor,
+    sample: EvalSample,
+    config: EvalConfig | None = None,
+    *,
+    keep: bool = False,
 ) -> ObjectResult:
-    """Reconstruct and score one sample; failures are recorded, not raised."""
+    """Reconstruct and score one sample; failures are recorded, not raised.
+
+    ``keep``: a scored result also carries the prediction and the truth.
+    """
     config = config or EvalConfig()
     t0 = time.perf_counter()
     try:
@@ -87,11 +105,14 @@ def evaluate_sample(
         return ObjectResult(
             sample.name, sample.category, seconds, time.perf_counter() - t1, None, str(e)
         )
-    return ObjectResult(sample.name, sample.category, seconds, time.perf_counter() - t1, metrics)
+    kept = {"prediction": pred, "truth": sample.gt} if keep else {}
+    return ObjectResult(
+        sample.name, sample.category, seconds, time.perf_counter() - t1, metrics, **kept
+    )
 
 
 def _run_one(
-    reconstructor: Reconstructor, dataset: Dataset, i: int, config: EvalConfig
+    reconstructor: Reconstructor, dataset: Dataset, i: int, config: EvalConfig, keep: bool
 ) -> ObjectResult:
     try:
         sample = dataset.load(i)
@@ -99,7 +120,7 @@ def _run_one(
         name, category = dataset.keys[i][:2]
         log.warning("%s: cannot load: %s", name, e)
         return ObjectResult(name, category, math.nan, 0.0, None, f"load: {e}")
-    return evaluate_sample(reconstructor, sample, config)
+    return evaluate_sample(reconstructor, sample, config, keep=keep)
 
 
 def evaluate_dataset(
@@ -109,24 +130,43 @@ def evaluate_dataset(
     config: EvalConfig | None = None,
     workers: int = 1,
     progress: Progress | None = None,
+    keep_worst: int = 0,
 ) -> list[ObjectResult]:
-    """Every object of ``dataset`` reconstructed and scored, in dataset order."""
+    """Every object of ``dataset`` reconstructed and scored, in dataset order.
+
+    ``keep_worst``: the N worst results keep their prediction and truth (module doc).
+    """
     config = config or EvalConfig()
     total = len(dataset)
+    keep = keep_worst > 0
     results: list[ObjectResult | None] = [None] * total
+    kept: dict[int, tuple] = {}  # index -> worst_order key, at most keep_worst of them
+
+    def collect(i: int, result: ObjectResult) -> None:
+        if result.prediction is not None:
+            kept[i] = worst_order(result.metrics, i)
+            if len(kept) > keep_worst:  # drop the least bad of them
+                least = max(kept, key=kept.__getitem__)
+                del kept[least]
+                if least != i:
+                    results[least] = replace(results[least], prediction=None, truth=None)
+                else:
+                    result = replace(result, prediction=None, truth=None)
+        results[i] = result
+
     if workers <= 1 or total <= 1:
         for i in range(total):
-            results[i] = _run_one(reconstructor, dataset, i, config)
+            collect(i, _run_one(reconstructor, dataset, i, config, keep))
             if progress is not None:
                 progress(i + 1, total, results[i])
         return results  # type: ignore[return-value]
     with ProcessPoolExecutor(max_workers=workers) as pool:
         futures = {
-            pool.submit(_run_one, reconstructor, dataset, i, config): i for i in range(total)
+            pool.submit(_run_one, reconstructor, dataset, i, config, keep): i for i in range(total)
         }
         for done, future in enumerate(as_completed(futures), start=1):
             i = futures[future]
-            results[i] = future.result()
+            collect(i, future.result())
             if progress is not None:
                 progress(done, total, results[i])
     return results  # type: ignore[return-value]

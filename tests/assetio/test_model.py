@@ -200,3 +200,15 @@ def test_depth_and_structure():
     assert examples.door_with_handle().depth() == 2
     cab = examples.cabinet()
     assert cab.depth() == 1 and cab.root.name == "body" and len(cab.movable_joints) == 4
+
+
+def test_objects_pickle_for_worker_processes():
+    import pickle
+
+    obj = examples.cabinet()
+    obj = ArticulatedObject(obj.name, obj.links, obj.joints, category="X", metadata={"a": 1})
+    back = pickle.loads(pickle.dumps(obj))
+    assert back.isclose(obj)
+    assert dict(back.metadata) == {"a": 1} and back.category == "X"
+    with pytest.raises(TypeError):
+        back.metadata["b"] = 2  # still read-only

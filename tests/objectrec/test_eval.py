@@ -23,6 +23,7 @@ from objectrec.eval import (
     RigidBaseline,
     axis_error,
     chamfer_fscore,
+    evaluate_dataset,
     evaluate_object,
     evaluate_sample,
     iou_matrix,
@@ -30,6 +31,8 @@ from objectrec.eval import (
     match_parts,
     motion_states,
     observe,
+    open_dataset,
+    worst_order,
 )
 from objectrec.eval.cli import main
 
@@ -350,6 +353,63 @@ def test_cli_on_a_tiny_procedural_split(tmp_path):
         assert main([*argv, "-o", str(out), *_QUICK]) == 0
         overall[name] = json.loads((out / "metrics.json").read_text())["summary"]["overall"]
     _check_oracle_beats_rigid(overall["oracle"], overall["rigid"], objects=2)
+
+
+@pytest.mark.skipif(
+    importlib.util.find_spec("objectrec.data.procedural") is None
+    or importlib.util.find_spec("objectrec.data.shards") is None,
+    reason="procedural generators or shards not there yet",
+)
+def test_cli_draws_the_worst_cases(tmp_path):
+    from PIL import Image
+
+    from assetio.render import BACKGROUND
+    from objectrec.eval.worst import CAPTION_HEIGHT
+
+    out, size = tmp_path / "rigid", 256
+    argv = ["-r", "rigid", "-d", "procedural:test", "--per-category", "1", "--limit", "3"]
+    assert main([*argv, "--worst", "2", "-o", str(out), *_QUICK]) == 0
+    run = json.loads((out / "metrics.json").read_text())
+    worst = run["worst"]
+    assert [w["rank"] for w in worst] == [1, 2]
+    # the two lowest F-scores of the run, worst first, each named after its object
+    scores = sorted((o["fscore"], o["name"], o["category"]) for o in run["objects"])[:2]
+    assert [(w["fscore"], w["name"], w["category"]) for w in worst] == scores
+    pngs = sorted((out / "worst").glob("*.png"))
+    assert [f"worst/{p.name}" for p in pngs] == [w["image"] for w in worst]
+    for w, png in zip(worst, pngs, strict=True):
+        assert png.name == f"{w['rank']}_{w['category']}_{w['name']}.png"
+        image = np.asarray(Image.open(png).convert("RGB"))
+        assert image.shape == (2 * size + CAPTION_HEIGHT, 2 * size, 3)
+        grid = image[CAPTION_HEIGHT:]
+        # views: [row 0 rest | row 1 open][column 0 prediction | column 1 truth]; the
+        # first row and column of the lower and right views are the white dividing lines
+        view = {
+            (r, c): grid[r * size + 1 : (r + 1) * size, c * size + 1 : (c + 1) * size]
+            for r in (0, 1)
+            for c in (0, 1)
+        }
+        seen = {
+            k: (v != np.round(np.multiply(BACKGROUND, 255))).any(axis=2) for k, v in view.items()
+        }
+        assert all(s.mean() > 0.05 for s in seen.values())  # every view shows its object
+        assert (view[0, 0] == view[1, 0]).all()  # rigid: open is rest
+        assert (seen[0, 1] != seen[1, 1]).mean() > 0.01  # the truth's parts moved
+        assert (seen[1, 0] != seen[1, 1]).mean() > 0.01  # so the open row differs
+
+
+@pytest.mark.parametrize("workers", [1, 2])
+def test_only_the_worst_results_keep_their_objects(workers):
+    dataset = open_dataset("examples", fused=False, points=2000)
+    results = evaluate_dataset(RigidBaseline(), dataset, config=FAST, workers=workers, keep_worst=2)
+    kept = [i for i, r in enumerate(results) if r.prediction is not None]
+    assert kept == sorted(sorted(range(3), key=lambda i: worst_order(results[i].metrics, i))[:2])
+    for i in kept:
+        assert results[i].prediction.name == "rigid" and results[i].truth.name == results[i].name
+    assert all(r.truth is None for i, r in enumerate(results) if i not in kept)
+    assert all(
+        r.prediction is None for r in evaluate_dataset(RigidBaseline(), dataset, config=FAST)
+    )
 
 
 def _check_oracle_beats_rigid(oracle: dict, rigid: dict, objects: int) -> None:

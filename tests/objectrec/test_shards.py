@@ -219,6 +219,25 @@ def test_cli_preview_draws_a_contact_sheet(tmp_path):
     assert (image < 200).any(axis=2).mean() > 0.02  # something was drawn on the white
 
 
+def test_contact_sheet_shows_each_object_at_rest_and_open(tmp_path):
+    from PIL import Image
+
+    from assetio.render import BACKGROUND
+    from objectrec.data.preview import contact_sheet
+
+    size, gap = 96, 6  # an object's views at (gap, gap) and (gap + size + gap, gap)
+    png = contact_sheet([examples.laptop(), examples.cabinet()], tmp_path / "s.png", size=size)
+    image = np.asarray(Image.open(png).convert("RGB"))
+    assert image.shape == (size + 18 + 2 * gap, 2 * (2 * size + 2 * gap) + gap, 3)
+    for k in range(2):
+        x0 = gap + k * (2 * size + 2 * gap)
+        rest = image[gap : gap + size, x0 : x0 + size]
+        opened = image[gap : gap + size, x0 + size + gap : x0 + 2 * size + gap]
+        seen = [(v != np.round(np.multiply(BACKGROUND, 255))).any(axis=2) for v in (rest, opened)]
+        assert seen[0].mean() > 0.05 and seen[1].mean() > 0.05
+        assert (seen[0] != seen[1]).mean() > 0.02  # the parts moved between the two views
+
+
 def test_cli_with_the_procedural_generators(tmp_path):
     pytest.importorskip("objectrec.data.procedural")
     out = tmp_path / "proc"
