@@ -27,4 +27,6 @@ class Reconstructor(Protocol):
 
     name: str
 
-    def reconstruct(self, mesh: trimesh.Trimesh, *, category: str | None = None) -> ArticulatedObject: ...
+    def reconstruct(
+        self, mesh: trimesh.Trimesh, *, category: str | None = None
+    ) -> ArticulatedObject: ...

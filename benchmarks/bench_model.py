@@ -1,0 +1,104 @@
+"""Network speed and memory on a CPU: forward and whole ``reconstruct`` at M points.
+
+    python benchmarks/bench_model.py [--checkpoint objectrec/weights] [--points 4096]
+        [--threads 2] [--reps 5]
+
+Each case runs in its own process (so peak memory is its own), on one
+generated cabinet's fused surface. Prints one table: median seconds, peak
+RSS (MiB, the process after loading the network and the data, and at its
+peak), and the ratio of each case's time to the fp32 forward of the same run.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import resource
+import statistics
+import subprocess
+import sys
+import time
+
+CASES = ("forward fp32", "forward bf16", "forward fp32 M/2", "reconstruct fp32", "reconstruct bf16")
+
+
+def _rss_mib() -> float:
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+
+
+def _run_case(case: str, checkpoint: str | None, points: int, threads: int, reps: int) -> dict:
+    import torch
+
+    from objectrec.data import procedural
+    from objectrec.data.observation import ObservationConfig, observe
+    from objectrec.model.reconstructor import (
+        MonoArtReconstructor,
+        ReconstructorConfig,
+        canonical_frame,
+        predict,
+        sample_surface,
+    )
+
+    torch.set_num_threads(threads)
+    obj = procedural.generate("StorageFurniture", seed=2_000_001)
+    mesh = observe(obj, ObservationConfig(), seed=2_000_001).mesh
+    amp = "bf16" in case
+    m = points // 2 if "M/2" in case else points
+    rec = MonoArtReconstructor(checkpoint, ReconstructorConfig(points=m, amp=amp))
+    frame = canonical_frame(mesh)
+    p, n, _ = sample_surface(mesh, m, 0)
+    p = frame.forward(p)
+    if case.startswith("forward"):
+
+        def work():
+            predict(rec.model, p, n, amp)
+    else:
+
+        def work():
+            rec.reconstruct(mesh)
+
+    loaded = _rss_mib()
+    work()
+    times = []
+    for _ in range(reps):
+        t = time.perf_counter()
+        work()
+        times.append(time.perf_counter() - t)
+    return {"seconds": statistics.median(times), "loaded_mib": loaded, "peak_mib": _rss_mib(),
+            "faces": len(mesh.faces), "points": m}  # fmt: skip
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--checkpoint", default=None, help="checkpoint folder (default: shipped)")
+    parser.add_argument("--points", type=int, default=4096)
+    parser.add_argument("--threads", type=int, default=2)
+    parser.add_argument("--reps", type=int, default=5)
+    parser.add_argument("--case", help=argparse.SUPPRESS)
+    args = parser.parse_args()
+    if args.case:
+        print(
+            json.dumps(_run_case(args.case, args.checkpoint, args.points, args.threads, args.reps))
+        )
+        return
+    rows = {}
+    for case in CASES:
+        cmd = [sys.executable, __file__, "--case", case, "--points", str(args.points),
+               "--threads", str(args.threads), "--reps", str(args.reps)]  # fmt: skip
+        if args.checkpoint:
+            cmd += ["--checkpoint", args.checkpoint]
+        out = subprocess.run(cmd, check=True, capture_output=True, text=True).stdout
+        rows[case] = json.loads(out.strip().splitlines()[-1])
+    base = rows["forward fp32"]["seconds"]
+    first = next(iter(rows.values()))
+    faces = first["faces"]
+    print(f"M = {args.points} points, {args.threads} threads, fused cabinet with {faces} faces")
+    head = f"{'case':<20}{'M':>6}{'s (median)':>12}{'vs fwd fp32':>13}"
+    print(f"{head}{'RSS loaded':>12}{'RSS peak':>10}")
+    for case, r in rows.items():
+        print(f"{case:<20}{r['points']:>6}{r['seconds']:>12.3f}{r['seconds'] / base:>12.2f}x"
+              f"{r['loaded_mib']:>10.0f}MB{r['peak_mib']:>8.0f}MB")  # fmt: skip
+
+
+if __name__ == "__main__":
+    main()

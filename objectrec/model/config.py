@@ -1,0 +1,82 @@
+"""The network's configuration: one frozen dataclass, one docstring per field."""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, fields
+from typing import Any
+
+from .vocab import CATEGORIES, PART_CLASSES
+
+__all__ = ["ModelConfig"]
+
+
+@dataclass(frozen=True)
+class ModelConfig:
+    """Sizes of the CPU MonoArt network (paper values in brackets).
+
+    Points live in the canonical frame (bounding-box centre at the origin,
+    longest side 1), so every coordinate is within about ±0.5.
+    """
+
+    grid: int = 32
+    """N_z, resolution of the occupancy/normal grid; the learned latent Z is
+    (N_z / 2)³ [TRELLIS: 64³]."""
+    extent: float = 0.55
+    """Half side of the cube the voxel grid and the tri-planes cover."""
+    d1: int = 8
+    """Channels of the voxel latent Z and of F_geo [8]."""
+    encoder_width: int = 16
+    """Channels of the GeometryEncoder's 3D CNN."""
+    triplane: int = 24
+    """N_t, tri-plane resolution [128]."""
+    triplane_width: int = 32
+    """Token width inside the Part Contrast Transformer (tokens are lifted
+    from d1 + 1 channels: the projected features and the point density)."""
+    contrast_layers: int = 2
+    """Self-attention layers of the Part Contrast Transformer."""
+    contrast_heads: int = 2
+    """Attention heads of the Part Contrast Transformer (3 N_t² tokens: the
+    attention's cost grows with the number of heads)."""
+    heads: int = 4
+    """Attention heads of the decoder."""
+    d2: int = 128
+    """Width of the point embeddings H and of the content queries [448]."""
+    queries: int = 24
+    """N_q, dual queries: the most parts an object can have [100]."""
+    decoder_layers: int = 3
+    """L, refinement blocks of the Dual-Query Motion Decoder [6]."""
+    ffn: int = 256
+    """Hidden width of the feed-forward layers."""
+    dropout: float = 0.0
+    """Dropout in attention and feed-forward layers."""
+    text_dim: int = 384
+    """Dimension of the fixed text prototypes (all-MiniLM-L6-v2)."""
+    part_classes: tuple[str, ...] = PART_CLASSES
+    """N_c semantic part classes of the part-class head."""
+    categories: tuple[str, ...] = CATEGORIES
+    """Object categories of the auxiliary category head."""
+    joint_types: tuple[str, ...] = ("fixed", "revolute", "prismatic", "continuous")
+    """Joint types of the type head, in :data:`objectrec.data.targets.JOINT_TYPES` order."""
+    points: int = 4096
+    """M, surface points the reconstructor samples per object [100k]."""
+
+    def __post_init__(self) -> None:
+        for name in ("grid", "d1", "triplane", "triplane_width", "d2", "queries", "heads"):
+            if getattr(self, name) <= 0:
+                raise ValueError(f"ModelConfig.{name}: must be > 0, got {getattr(self, name)}")
+        if self.d2 % self.heads or self.triplane_width % self.contrast_heads:
+            raise ValueError(
+                "ModelConfig: d2 (triplane_width) must be a multiple of heads (contrast_heads)"
+            )
+
+    def to_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> ModelConfig:
+        known = {f.name for f in fields(cls)}
+        unknown = sorted(set(data) - known)
+        if unknown:
+            raise ValueError(f"ModelConfig: unknown fields {unknown}")
+        values = {k: tuple(v) if isinstance(v, list) else v for k, v in data.items()}
+        return cls(**values)

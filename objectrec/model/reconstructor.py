@@ -1,0 +1,334 @@
+"""MonoArtReconstructor: one object's mesh in, an articulated object out.
+
+``reconstruct(mesh)`` reads as its steps::
+
+    frame = canonical_frame(mesh)                 # centre + scale, exact inverse
+    sample = sample_surface(mesh, M, seed)        # points, normals, face ids
+    pred = predict(model, frame.forward(points))  # one forward pass
+    parts = select_parts(pred, threshold)         # confidence >= 0.5, tree, point labels
+    face_labels = label_faces(mesh, points, labels)
+    return assemble(mesh, frame, parts, face_labels)
+
+Every face of the input goes to exactly one link; link meshes keep the
+input's vertices (shifted by their link frame's origin, which forward
+kinematics at rest adds back), so the object at rest is the input mesh.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import torch
+import trimesh
+from scipy.spatial import cKDTree
+
+from assetio import ArticulatedObject, Joint, JointType, Link
+from objectrec.protocol import ReconstructionError
+
+from .checkpoint import DEFAULT_CHECKPOINT, load_checkpoint
+from .network import MonoArtNet
+from .tree import build_tree
+
+__all__ = ["MonoArtReconstructor", "Prediction", "ReconstructorConfig"]
+
+log = logging.getLogger(__name__)
+
+CHECKPOINT_ENV = "OBJECTREC_CHECKPOINT"
+"""Environment variable naming the checkpoint folder a default-built reconstructor loads."""
+
+POINT_LABELS_KEY = "point_labels"
+"""Metadata key the evaluator reads per-point labels from (``objectrec.eval.matching``)."""
+
+
+@dataclass(frozen=True)
+class ReconstructorConfig:
+    """Inference settings."""
+
+    points: int | None = None
+    """M surface points sampled (None: the checkpoint's ``ModelConfig.points``)."""
+    confidence: float = 0.5
+    """Queries with a confidence below this are discarded (paper: 0.5)."""
+    min_points: int = 8
+    """A kept part with fewer points than this gives them back to the base."""
+    seed: int = 0
+    """Seed of the surface sampling (the result is deterministic)."""
+    threads: int = 0
+    """torch CPU threads (0: leave torch's setting)."""
+    amp: bool = False
+    """Run the network under bf16 autocast."""
+
+
+@dataclass(frozen=True)
+class _Frame:
+    """The similarity input frame -> canonical frame: ``(x - centre) / scale``."""
+
+    centre: np.ndarray
+    scale: float
+
+    def forward(self, x: np.ndarray) -> np.ndarray:
+        return (x - self.centre) / self.scale
+
+    def inverse(self, x: np.ndarray) -> np.ndarray:
+        return x * self.scale + self.centre
+
+
+@dataclass(frozen=True, eq=False)
+class Prediction:
+    """The network's output for one object, as numpy, canonical frame.
+
+    masks (Q, M) logits; confidence (Q,) probabilities; joint_type (Q,) codes;
+    fixed_logprob (Q,) log-probability of the type head for ``fixed``;
+    axis, pivot (Q, 3); limits (Q, 2) lower/upper; part_class (Q,) codes;
+    parent_logits (Q, Q + 1); category: predicted category name.
+    """
+
+    masks: np.ndarray
+    confidence: np.ndarray
+    joint_type: np.ndarray
+    fixed_logprob: np.ndarray
+    axis: np.ndarray
+    pivot: np.ndarray
+    limits: np.ndarray
+    part_class: np.ndarray
+    parent_logits: np.ndarray
+    centroids: np.ndarray
+    category: str
+
+
+def _check_mesh(mesh: trimesh.Trimesh) -> None:
+    if not isinstance(mesh, trimesh.Trimesh):
+        raise ReconstructionError(f"monoart: expected a trimesh.Trimesh, got {type(mesh).__name__}")
+    if len(mesh.faces) == 0 or len(mesh.vertices) == 0:
+        raise ReconstructionError("monoart: the mesh is empty (no faces)")
+    bad = int((~np.isfinite(np.asarray(mesh.vertices))).any(axis=1).sum())
+    if bad:
+        raise ReconstructionError(
+            f"monoart: the mesh has {bad} vertices with non-finite coordinates"
+        )
+    faces = np.asarray(mesh.faces)
+    if faces.min() < 0 or faces.max() >= len(mesh.vertices):
+        raise ReconstructionError("monoart: the mesh has faces indexing missing vertices")
+    extent = float(np.ptp(mesh.vertices[faces.ravel()], axis=0).max())
+    if extent <= 1e-12:
+        raise ReconstructionError("monoart: the mesh is degenerate (all faces collapse to a point)")
+    if not float(mesh.area) > 1e-12 * extent**2:
+        raise ReconstructionError("monoart: the mesh is degenerate (zero surface area)")
+
+
+def canonical_frame(mesh: trimesh.Trimesh) -> _Frame:
+    """Bounding-box centre at the origin, longest side 1 (the training data's frame)."""
+    v = np.asarray(mesh.vertices, dtype=np.float64)[np.unique(np.asarray(mesh.faces))]
+    lo, hi = v.min(0), v.max(0)
+    return _Frame(centre=(lo + hi) / 2, scale=float((hi - lo).max()))
+
+
+def sample_surface(mesh: trimesh.Trimesh, count: int, seed: int):
+    """(points (M, 3), unit normals (M, 3), face index (M,)) sampled by area."""
+    areas = np.asarray(mesh.area_faces, dtype=np.float64)
+    rng = np.random.default_rng(seed)
+    face = rng.choice(len(areas), size=count, p=areas / areas.sum())
+    tri = np.asarray(mesh.triangles, dtype=np.float64)[face]
+    r1, r2 = np.sqrt(rng.random(count)), rng.random(count)
+    points = (
+        tri[:, 0] * (1 - r1)[:, None]
+        + tri[:, 1] * (r1 * (1 - r2))[:, None]
+        + tri[:, 2] * (r1 * r2)[:, None]
+    )
+    return points, np.asarray(mesh.face_normals, dtype=np.float64)[face], face
+
+
+@torch.no_grad()
+def predict(
+    model: MonoArtNet, points: np.ndarray, normals: np.ndarray, amp: bool = False
+) -> Prediction:
+    """One forward pass on canonical points (M, 3) and normals (M, 3)."""
+    device = next(model.parameters()).device
+    p = torch.as_tensor(points, dtype=torch.float32, device=device)[None]
+    n = torch.as_tensor(normals, dtype=torch.float32, device=device)[None]
+    with torch.autocast(device.type, dtype=torch.bfloat16, enabled=amp):
+        out = model(p, n)
+    centre, span = out.limits[0, :, 0], out.limits[0, :, 1]
+    limits = torch.stack([centre - span, centre + span], dim=-1)
+    cats = model.cfg.categories
+    return Prediction(
+        masks=out.masks[0].float().cpu().numpy(),
+        confidence=out.confidence[0].float().sigmoid().cpu().numpy(),
+        joint_type=out.type_logits[0].argmax(-1).cpu().numpy(),
+        fixed_logprob=out.type_logits[0].float().log_softmax(-1)[:, 0].cpu().numpy().astype(float),
+        axis=out.axis[0].float().cpu().numpy().astype(np.float64),
+        pivot=out.pivot[0].float().cpu().numpy().astype(np.float64),
+        limits=limits.float().cpu().numpy().astype(np.float64),
+        part_class=out.part_logits[0].argmax(-1).cpu().numpy(),
+        parent_logits=out.parent_logits[0].float().cpu().numpy().astype(np.float64),
+        centroids=out.centroids[0].float().cpu().numpy().astype(np.float64),
+        category=cats[int(out.category_logits[0].argmax())],
+    )
+
+
+def _tree(pred: Prediction, kept: np.ndarray) -> np.ndarray:
+    """Parent (into ``kept``) of each kept query, -1 for the root: a single-root tree.
+
+    Edge scores are log P(j | i) over the kept queries and the root candidate.
+    Only the root part has a ``fixed`` joint in training, so the type head's
+    log P(fixed | i) is added to the root column: two estimates of "i is the
+    base" (a product of experts), which keeps a door from becoming the root.
+    """
+    cols = np.concatenate([kept, [pred.parent_logits.shape[1] - 1]])
+    scores = pred.parent_logits[np.ix_(kept, cols)]
+    scores = np.where(np.isfinite(scores), scores, -1e9)
+    scores = scores - np.logaddexp.reduce(scores, axis=1, keepdims=True)
+    scores[:, -1] += pred.fixed_logprob[kept]
+    np.fill_diagonal(scores[:, : len(kept)], -np.inf)
+    return build_tree(scores)
+
+
+def select_parts(
+    pred: Prediction, cfg: ReconstructorConfig
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(kept query ids (K,), parent (K,) into them, point labels (M,) into them).
+
+    Queries with confidence >= threshold are kept; each point goes to the kept
+    query with the largest mask logit if that logit is positive, else to the
+    base (the tree's root). Parts with fewer than ``min_points`` points give
+    them back and the tree is rebuilt. With no kept query the base is the
+    most confident one.
+    """
+    kept = np.flatnonzero(pred.confidence >= cfg.confidence)
+    if len(kept) == 0:
+        kept = np.array([int(np.argmax(pred.confidence))])
+    while True:
+        parent = _tree(pred, kept)
+        root = int(np.flatnonzero(parent < 0)[0])
+        logits = pred.masks[kept]
+        labels = logits.argmax(0)
+        labels[logits.max(0) <= 0] = root
+        counts = np.bincount(labels, minlength=len(kept))
+        small = [k for k in range(len(kept)) if k != root and counts[k] < cfg.min_points]
+        if not small:
+            return kept, parent, labels
+        kept = np.delete(kept, small)
+
+
+def label_faces(mesh: trimesh.Trimesh, points: np.ndarray, labels: np.ndarray) -> np.ndarray:
+    """Each face takes the label of the sample point nearest its centroid."""
+    _, nearest = cKDTree(points).query(np.asarray(mesh.triangles_center), k=1)
+    return labels[nearest]
+
+
+def _submesh(
+    mesh: trimesh.Trimesh, faces: np.ndarray, origin: np.ndarray
+) -> trimesh.Trimesh | None:
+    if len(faces) == 0:
+        return None
+    f = np.asarray(mesh.faces)[faces]
+    used, inverse = np.unique(f.ravel(), return_inverse=True)
+    vertices = np.asarray(mesh.vertices, dtype=np.float64)[used] - origin
+    return trimesh.Trimesh(vertices=vertices, faces=inverse.reshape(-1, 3), process=False)
+
+
+def assemble(
+    mesh: trimesh.Trimesh,
+    frame: _Frame,
+    pred: Prediction,
+    kept: np.ndarray,
+    parent: np.ndarray,
+    face_labels: np.ndarray,
+    points: np.ndarray,
+    point_labels: np.ndarray,
+    part_classes: tuple[str, ...],
+    joint_types: tuple[str, ...],
+    category: str | None,
+) -> ArticulatedObject:
+    """The :class:`ArticulatedObject` in the input frame, link k from query ``kept[k]``."""
+    K = len(kept)
+    root = int(np.flatnonzero(parent < 0)[0])
+    labels = [part_classes[int(pred.part_class[q])] for q in kept]
+    names = ["base" if k == root else f"{labels[k]}_{k}" for k in range(K)]
+    types = [JointType(joint_types[int(pred.joint_type[q])]) for q in kept]
+    origin = np.zeros((K, 3))
+    for k, q in enumerate(kept):
+        if k == root:
+            continue
+        if types[k].angular:
+            origin[k] = frame.inverse(pred.pivot[q])
+        else:
+            # a prismatic or fixed joint has no pivot: the frame sits at the part's centroid
+            inside = point_labels == k
+            origin[k] = points[inside].mean(0) if inside.any() else frame.inverse(pred.centroids[q])
+    links = []
+    for k in range(K):
+        part = _submesh(mesh, np.flatnonzero(face_labels == k), origin[k])
+        links.append(Link(names[k], part, label=labels[k]))
+    joints = []
+    for k, q in enumerate(kept):
+        if k == root:
+            continue
+        j = int(parent[k])
+        T = np.eye(4)
+        T[:3, 3] = origin[k] - origin[j]
+        limits = None
+        if types[k].limited:
+            lo, hi = pred.limits[q]
+            if types[k] is JointType.PRISMATIC:
+                lo, hi = lo * frame.scale, hi * frame.scale
+            limits = (min(float(lo), 0.0), max(float(hi), 0.0))
+        axis = pred.axis[q] if np.linalg.norm(pred.axis[q]) > 1e-6 else np.array([0.0, 0.0, 1.0])
+        joints.append(Joint(f"joint_{k}", types[k], names[j], names[k], T, axis, limits))
+    metadata = {
+        "confidence": {names[k]: float(pred.confidence[q]) for k, q in enumerate(kept)},
+        "predicted_category": pred.category,
+        POINT_LABELS_KEY: {"points": points, "labels": point_labels},
+    }
+    return ArticulatedObject(
+        "monoart",
+        tuple(links),
+        tuple(joints),
+        category=category or pred.category,
+        metadata=metadata,
+    )
+
+
+class MonoArtReconstructor:
+    """The trained network as a :class:`~objectrec.Reconstructor`.
+
+    Args:
+        checkpoint: a checkpoint folder (``config.json`` + ``model.safetensors``);
+            default: ``$OBJECTREC_CHECKPOINT`` if set (so ``objectrec eval -r
+            monoart`` can score any run), else the one shipped in
+            ``objectrec/weights``.
+        config: inference settings.
+        device: torch device.
+    """
+
+    name = "monoart"
+
+    def __init__(
+        self,
+        checkpoint: str | Path | None = None,
+        config: ReconstructorConfig | None = None,
+        device: str = "cpu",
+    ) -> None:
+        self.config = config or ReconstructorConfig()
+        if self.config.threads > 0:
+            torch.set_num_threads(self.config.threads)
+        checkpoint = checkpoint or os.environ.get(CHECKPOINT_ENV) or DEFAULT_CHECKPOINT
+        self.model = load_checkpoint(checkpoint, device=device)
+
+    def reconstruct(
+        self, mesh: trimesh.Trimesh, *, category: str | None = None
+    ) -> ArticulatedObject:
+        _check_mesh(mesh)
+        cfg = self.config
+        frame = canonical_frame(mesh)
+        points, normals, _ = sample_surface(mesh, cfg.points or self.model.cfg.points, cfg.seed)
+        pred = predict(self.model, frame.forward(points), normals, cfg.amp)
+        kept, parent, point_labels = select_parts(pred, cfg)
+        face_labels = label_faces(mesh, points, point_labels)
+        return assemble(
+            mesh, frame, pred, kept, parent, face_labels, points, point_labels,
+            self.model.cfg.part_classes, self.model.cfg.joint_types, category,
+        )  # fmt: skip

@@ -1,0 +1,204 @@
+"""The network's parts: voxel latent, tri-planes, shapes, the tree, checkpoints."""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+import pytest
+import torch
+
+from objectrec.model import (
+    PART_CLASSES,
+    CheckpointError,
+    ModelConfig,
+    build_model,
+    build_tree,
+    is_tree,
+    load_checkpoint,
+    save_checkpoint,
+)
+from objectrec.model.geometry import sample_latent, voxelize
+from objectrec.model.network import PROTOTYPES, load_prototypes
+from objectrec.model.reasoner import project_triplanes, triquery
+
+TINY = ModelConfig(
+    grid=16, encoder_width=8, triplane=8, triplane_width=16, d2=32, queries=6,
+    decoder_layers=2, ffn=64, heads=4, contrast_heads=2,
+)  # fmt: skip
+
+
+def _points(B=2, M=256, seed=0):
+    g = torch.Generator().manual_seed(seed)
+    p = torch.rand(B, M, 3, generator=g) - 0.5
+    n = torch.nn.functional.normalize(torch.randn(B, M, 3, generator=g), dim=-1)
+    return p, n
+
+
+def test_forward_shapes():
+    torch.manual_seed(0)
+    model = build_model(TINY).eval()
+    p, n = _points()
+    out = model(p, n)
+    B, M, Q = 2, 256, TINY.queries
+    assert out.masks.shape == (B, Q, M)
+    assert out.confidence.shape == (B, Q)
+    assert out.type_logits.shape == (B, Q, 4)
+    assert out.axis.shape == out.pivot.shape == out.centroids.shape == (B, Q, 3)
+    assert out.limits.shape == (B, Q, 2) and (out.limits[..., 1] >= 0).all()
+    assert out.part_logits.shape == (B, Q, len(PART_CLASSES))
+    assert len(out.aux_part_logits) == TINY.decoder_layers - 1
+    assert out.parent_logits.shape == (B, Q, Q + 1)
+    assert torch.isinf(out.parent_logits[:, torch.arange(Q), torch.arange(Q)]).all()
+    assert out.category_logits.shape == (B, len(TINY.categories))
+    assert out.point_features.shape == (B, M, TINY.d2)
+    torch.testing.assert_close(out.axis.norm(dim=-1), torch.ones(B, Q))
+
+
+def test_points_are_a_set():
+    """Permuting the points permutes the masks and changes nothing else."""
+    torch.manual_seed(0)
+    model = build_model(TINY).eval()
+    p, n = _points(B=1)
+    perm = torch.randperm(p.shape[1])
+    a, b = model(p, n), model(p[:, perm], n[:, perm])
+    torch.testing.assert_close(a.masks[..., perm], b.masks, atol=1e-4, rtol=1e-4)
+    torch.testing.assert_close(a.axis, b.axis, atol=1e-4, rtol=1e-4)
+
+
+def test_latent_plugs_in():
+    """A voxel latent from elsewhere (TRELLIS) replaces the encoder's."""
+    torch.manual_seed(0)
+    model = build_model(TINY).eval()
+    p, n = _points(B=1)
+    zero = torch.zeros(1, TINY.d1, 8, 8, 8)
+    f_geo, _ = model.features(p, n, latent=zero)
+    assert torch.count_nonzero(f_geo) == 0
+    assert model(p, n, latent=zero).masks.shape == (1, TINY.queries, p.shape[1])
+
+
+def test_voxelize_puts_a_point_in_its_voxel():
+    p = torch.tensor([[[0.0, 0.0, 0.0]]])
+    grid = voxelize(p, torch.tensor([[[0.0, 0.0, 1.0]]]), grid=5, extent=1.0)
+    assert grid.shape == (1, 4, 5, 5, 5)
+    occ = grid[0, 0]
+    assert occ[2, 2, 2] > 0 and occ.sum() == occ[2, 2, 2]
+    torch.testing.assert_close(grid[0, 1:, 2, 2, 2] / occ[2, 2, 2], torch.tensor([0.0, 0.0, 1.0]))
+
+
+def test_sample_latent_is_trilinear():
+    """Interpolating a grid of a linear function gives the function exactly."""
+    N, e = 6, 0.5
+    c = torch.linspace(-e, e, N)
+    z, y, x = torch.meshgrid(c, c, c, indexing="ij")
+    latent = torch.stack([x, 2 * y - z])[None]
+    p = (torch.rand(1, 100, 3) - 0.5) * 0.9
+    f = sample_latent(latent, p, e)
+    torch.testing.assert_close(f[0, :, 0], p[0, :, 0], atol=1e-5, rtol=0)
+    torch.testing.assert_close(f[0, :, 1], 2 * p[0, :, 1] - p[0, :, 2], atol=1e-5, rtol=0)
+
+
+def test_triplanes_of_a_constant_are_constant():
+    p, _ = _points(B=1, M=2000)
+    feats = torch.full((1, 2000, 3), 0.7)
+    planes = project_triplanes(p, feats, res=8, extent=0.55)
+    assert planes.shape == (1, 3, 4, 8, 8)
+    sampled = triquery(planes[:, :, :3], p, 0.55)
+    torch.testing.assert_close(sampled, torch.full((1, 2000, 9), 0.7), atol=1e-5, rtol=0)
+
+
+def test_prototypes_cover_the_classes():
+    emb = load_prototypes(PART_CLASSES)
+    assert emb.shape == (len(PART_CLASSES), 384)
+    torch.testing.assert_close(emb.norm(dim=-1), torch.ones(len(PART_CLASSES)), atol=1e-4, rtol=0)
+    with np.load(PROTOTYPES, allow_pickle=False) as z:
+        assert tuple(str(x) for x in z["names"]) == PART_CLASSES
+    with pytest.raises(ValueError, match="no prototype for part classes \\['gizmo'\\]"):
+        load_prototypes(("door", "gizmo"))
+
+
+# --- the kinematic tree -----------------------------------------------------------
+
+
+def _total(scores, parent):
+    n = len(parent)
+    return sum(scores[i, n if parent[i] < 0 else parent[i]] for i in range(n))
+
+
+def _brute_force(scores):
+    n = scores.shape[0]
+    trees = (np.array(p) for p in itertools.product(range(-1, n), repeat=n))
+    return max(_total(scores, p) for p in trees if all(p[i] != i for i in range(n)) and is_tree(p))
+
+
+@pytest.mark.parametrize("seed", range(30))
+def test_tree_is_the_best_single_root_tree(seed):
+    rng = np.random.default_rng(seed)
+    n = int(rng.integers(1, 6))
+    scores = np.log(rng.random((n, n + 1)))
+    parent = build_tree(scores)
+    assert is_tree(parent)
+    assert _total(scores, parent) == pytest.approx(_brute_force(scores))
+
+
+def test_tree_never_has_two_roots():
+    """Every part prefers the world: still exactly one root."""
+    scores = np.full((5, 6), -10.0)
+    scores[:, 5] = 0.0
+    parent = build_tree(scores)
+    assert is_tree(parent) and (parent == -1).sum() == 1
+
+
+def test_tree_never_has_a_cycle():
+    """Parts 0 and 1 prefer each other and 2, 3 form a 3-cycle with 0: broken."""
+    scores = np.full((4, 5), -5.0)
+    scores[0, 1] = scores[1, 0] = 0.0
+    scores[2, 3] = scores[3, 2] = 0.0
+    parent = build_tree(scores)
+    assert is_tree(parent)
+
+
+def test_tree_with_impossible_edges():
+    scores = np.full((3, 4), -np.inf)
+    scores[0, 3] = 0.0
+    parent = build_tree(scores)
+    assert is_tree(parent) and parent[0] == -1
+
+
+@pytest.mark.parametrize(
+    "parent, ok",
+    [
+        ([-1], True),
+        ([-1, 0, 1], True),
+        ([-1, -1], False),
+        ([1, 0], False),
+        ([-1, 2, 1], False),
+        ([], False),
+    ],
+)
+def test_is_tree(parent, ok):
+    assert is_tree(np.array(parent, dtype=int)) is ok
+
+
+# --- checkpoints --------------------------------------------------------------------
+
+
+def test_checkpoint_round_trip(tmp_path):
+    torch.manual_seed(0)
+    model = build_model(TINY).eval()
+    save_checkpoint(tmp_path / "ck", model, {"state": {"step": 3}})
+    loaded = load_checkpoint(tmp_path / "ck")
+    assert loaded.cfg == TINY
+    p, n = _points(B=1)
+    torch.testing.assert_close(model(p, n).masks, loaded(p, n).masks)
+
+
+def test_checkpoint_errors(tmp_path):
+    with pytest.raises(CheckpointError, match=r"config\.json: no such file"):
+        load_checkpoint(tmp_path)
+    (tmp_path / "config.json").write_text('{"model": {"grid": 16, "bogus": 1}}')
+    with pytest.raises(CheckpointError, match="bad model config"):
+        load_checkpoint(tmp_path)
+    (tmp_path / "config.json").write_text('{"model": {"grid": 16}}')
+    with pytest.raises(CheckpointError, match=r"model\.safetensors: no such file"):
+        load_checkpoint(tmp_path)

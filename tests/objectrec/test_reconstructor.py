@@ -1,0 +1,150 @@
+"""MonoArtReconstructor: input checks, exact frames, face partition, and the shipped network."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+import trimesh
+
+from assetio import JointType, link_meshes
+from objectrec import ReconstructionError, Reconstructor, ReconstructorProtocol
+from objectrec.model import DEFAULT_CHECKPOINT, ModelConfig, build_model, is_tree, save_checkpoint
+from objectrec.model.reconstructor import MonoArtReconstructor, ReconstructorConfig
+
+TINY = ModelConfig(
+    grid=16, encoder_width=8, triplane=8, triplane_width=16, d2=32, queries=6,
+    decoder_layers=1, ffn=64, points=1024,
+)  # fmt: skip
+
+
+@pytest.fixture(scope="module")
+def random_net(tmp_path_factory):
+    """A checkpoint of an untrained tiny network, confident about every query:
+    the structure of the output must be right whatever the weights say."""
+    torch.manual_seed(0)
+    model = build_model(TINY)
+    with torch.no_grad():
+        model.regressor.confidence[-1].bias.fill_(5.0)
+    return save_checkpoint(tmp_path_factory.mktemp("ck") / "tiny", model)
+
+
+@pytest.fixture(scope="module")
+def cabinet():
+    from objectrec.data import procedural
+    from objectrec.data.observation import ObservationConfig, observe
+
+    obj = procedural.generate("StorageFurniture", seed=2_000_003)
+    return obj, observe(obj, ObservationConfig(), seed=2_000_003)
+
+
+def _tilted(mesh: trimesh.Trimesh) -> trimesh.Trimesh:
+    """The mesh scaled by 2.5 and moved: a frame that is not the canonical one."""
+    m = mesh.copy()
+    m.apply_scale(2.5)
+    m.apply_translation([3.0, -1.0, 0.7])
+    return m
+
+
+def _check_partition(obj, mesh):
+    """Link meshes at rest are the input's faces, each exactly once, at the same place."""
+    placed = link_meshes(obj)
+    tris = np.concatenate([m.triangles for m in placed.values()])
+    assert len(tris) == len(mesh.faces)
+    key = lambda t: np.round(np.sort(t.reshape(len(t), -1), axis=1), 9)  # noqa: E731
+    got = np.unique(key(tris), axis=0)
+    want = np.unique(key(np.asarray(mesh.triangles)), axis=0)
+    assert len(got) == len(want)
+    np.testing.assert_allclose(got, want, atol=1e-9)
+
+
+def test_is_a_reconstructor(random_net):
+    r = MonoArtReconstructor(random_net)
+    assert isinstance(r, ReconstructorProtocol) and r.name == "monoart"
+    assert Reconstructor is MonoArtReconstructor
+
+
+def test_structure_in_the_input_frame(random_net, cabinet):
+    _, obs = cabinet
+    mesh = _tilted(obs.mesh)
+    obj = MonoArtReconstructor(random_net).reconstruct(mesh, category="StorageFurniture")
+    _check_partition(obj, mesh)
+    parent = {j.child: j.parent for j in obj.joints}
+    names = [link.name for link in obj.links]
+    assert is_tree(np.array([names.index(parent[n]) if n in parent else -1 for n in names]))
+    conf = obj.metadata["confidence"]
+    assert set(conf) == set(names) and all(0.5 <= c <= 1 for c in conf.values())
+    labels = obj.metadata["point_labels"]
+    assert labels["points"].shape == (TINY.points, 3) and labels["labels"].max() < len(names)
+    lo, hi = mesh.bounds
+    assert (labels["points"] >= lo - 1e-9).all() and (labels["points"] <= hi + 1e-9).all()
+    for joint in obj.joints:
+        if joint.type.limited:
+            assert joint.limits[0] <= 0 <= joint.limits[1]
+    assert obj.category == "StorageFurniture"
+
+
+def test_deterministic(random_net, cabinet):
+    _, obs = cabinet
+    r = MonoArtReconstructor(random_net)
+    a, b = r.reconstruct(obs.mesh), r.reconstruct(obs.mesh)
+    assert [link.name for link in a.links] == [link.name for link in b.links]
+    np.testing.assert_array_equal(
+        a.metadata["point_labels"]["labels"], b.metadata["point_labels"]["labels"]
+    )
+
+
+def test_nothing_confident_gives_one_rigid_part(random_net, cabinet):
+    _, obs = cabinet
+    r = MonoArtReconstructor(random_net, ReconstructorConfig(confidence=1.01))
+    obj = r.reconstruct(obs.mesh)
+    assert len(obj.links) == 1 and not obj.joints
+    assert len(obj.links[0].mesh.faces) == len(obs.mesh.faces)
+
+
+@pytest.mark.parametrize(
+    "mesh, message",
+    [
+        (trimesh.Trimesh(), "the mesh is empty"),
+        (
+            trimesh.Trimesh([[0, 0, 0], [1, 0, 0], [np.nan, 1, 0]], [[0, 1, 2]], process=False),
+            "1 vertices with non-finite coordinates",
+        ),
+        (trimesh.Trimesh([[0, 0, 0]] * 3, [[0, 1, 2]], process=False), "collapse to a point"),
+        (
+            trimesh.Trimesh([[0, 0, 0], [1, 0, 0], [2, 0, 0]], [[0, 1, 2]], process=False),
+            "zero surface area",
+        ),
+        ("not a mesh", "expected a trimesh.Trimesh, got str"),
+    ],
+)
+def test_bad_meshes(random_net, mesh, message):
+    with pytest.raises(ReconstructionError, match=message):
+        MonoArtReconstructor(random_net).reconstruct(mesh)
+
+
+# --- the shipped network -----------------------------------------------------------
+
+
+@pytest.mark.skipif(
+    not (DEFAULT_CHECKPOINT / "model.safetensors").exists(), reason="no shipped checkpoint"
+)
+def test_shipped_network_recovers_the_parts():
+    """The default checkpoint finds the door of a fridge from the test split's
+    seed range (never trained on): its mask, type and hinge."""
+    from objectrec.data import procedural
+    from objectrec.data.observation import ObservationConfig, observe, transform_object
+    from objectrec.eval import EvalConfig, evaluate_object
+
+    seed = 2_000_002
+    true = procedural.generate("Refrigerator", seed)
+    obs = observe(true, ObservationConfig(), seed=seed)
+    obj = Reconstructor().reconstruct(obs.mesh)
+    _check_partition(obj, obs.mesh)
+    movable = [j for j in obj.joints if j.type is not JointType.FIXED]
+    assert movable and movable[0].type is JointType.REVOLUTE
+    gt = transform_object(true, obs.transform)
+    m = evaluate_object(obj, gt, obs.points, obs.labels, EvalConfig(points=2000, n_states=2))
+    assert m.miou >= 0.7, m
+    assert m.type_acc == 1.0, m
+    assert m.axis_err <= 0.2 and m.pivot_err <= 0.1, m

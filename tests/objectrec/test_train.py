@@ -1,0 +1,261 @@
+"""Matching, targets, losses and a CPU smoke test of the four-stage training."""
+
+from __future__ import annotations
+
+import csv
+import itertools
+
+import numpy as np
+import pytest
+import torch
+
+from objectrec.model import ModelConfig
+from objectrec.train import (
+    HungarianMatcher,
+    StageConfig,
+    TrainConfig,
+    learning_rate,
+    mask_cost,
+    rigid_parts,
+    train,
+)
+from objectrec.train.cli import main
+from objectrec.train.targets import PartTargets, flip_x
+
+TINY = ModelConfig(
+    grid=16, encoder_width=8, triplane=8, triplane_width=16, d2=32, queries=6,
+    decoder_layers=1, ffn=64,
+)  # fmt: skip
+
+STAGE3 = (
+    "triplet",
+    "mask_focal",
+    "mask_dice",
+    "score",
+    "part_class",
+    "type",
+    "axis",
+    "origin",
+    "limits",
+)
+ALL_GROUPS = ("encoder", "reasoner", "query_init", "decoder", "regressor")
+
+
+@pytest.fixture(scope="module")
+def shards(tmp_path_factory):
+    from objectrec.data.observation import ObservationConfig
+    from objectrec.data.shards import DatasetSpec, write_shards
+
+    out = tmp_path_factory.mktemp("shards")
+    spec = DatasetSpec(
+        "train", ("StorageFurniture", "Laptop"), 2, shard_size=2,
+        observation=ObservationConfig(resolution=32, points=512),
+    )  # fmt: skip
+    write_shards(spec, out)
+    return out
+
+
+# --- matcher --------------------------------------------------------------------
+
+
+def _random_masks(P, M, g):
+    labels = torch.randint(P, (M,), generator=g)
+    labels[:P] = torch.arange(P)
+    return labels[None, :] == torch.arange(P)[:, None]
+
+
+def test_matcher_recovers_a_permutation():
+    """Queries that are the true masks, shuffled, are matched back to them."""
+    g = torch.Generator().manual_seed(0)
+    masks = _random_masks(4, 200, g)
+    perm = torch.tensor([2, 0, 3, 1])
+    logits = torch.full((6, 200), -8.0)
+    logits[perm] = torch.where(masks, 8.0, -8.0)
+    ((q, p),) = HungarianMatcher()(logits[None], [masks])
+    assert sorted(q.tolist()) == sorted(perm.tolist())
+    assert all(perm[pp] == qq for qq, pp in zip(q.tolist(), p.tolist(), strict=True))
+
+
+def test_matcher_batched_equals_per_sample():
+    g = torch.Generator().manual_seed(1)
+    logits = torch.randn(3, 7, 100, generator=g)
+    masks = [_random_masks(P, 100, g) for P in (2, 5, 7)]
+    batched = HungarianMatcher()(logits, masks)
+    for b in range(3):
+        ((q, p),) = HungarianMatcher()(logits[b : b + 1], masks[b : b + 1])
+        assert q.tolist() == batched[b][0].tolist() and p.tolist() == batched[b][1].tolist()
+        assert len(q) == len(masks[b]) and len(set(q.tolist())) == len(q)
+
+
+def test_matcher_empty_targets():
+    ((q, p),) = HungarianMatcher()(torch.randn(1, 5, 50), [torch.zeros(0, 50, dtype=torch.bool)])
+    assert len(q) == len(p) == 0
+
+
+def test_matcher_minimises_the_cost():
+    """The assignment's total cost is the least over every assignment."""
+    import itertools
+
+    g = torch.Generator().manual_seed(2)
+    logits, masks = torch.randn(4, 60, generator=g), _random_masks(3, 60, g)
+    cost = mask_cost(logits, masks)
+    ((q, p),) = HungarianMatcher()(logits[None], [masks])
+    best = min(
+        sum(cost[qq, pp] for pp, qq in enumerate(c)) for c in itertools.permutations(range(4), 3)
+    )
+    assert float(cost[q, p].sum()) == pytest.approx(float(best), rel=1e-6)
+
+
+def test_matcher_confidence_breaks_ties_between_duplicates():
+    """Two queries with the same mask: the paper's cost cannot tell them apart,
+    the confidence reward gives the part to the confident one."""
+    masks = torch.tensor([[1, 1, 0, 0]], dtype=torch.bool)
+    logits = torch.where(masks, 5.0, -5.0).repeat(2, 1)[None]
+    for confident in (0, 1):
+        confidence = torch.full((1, 2), -3.0)
+        confidence[0, confident] = 3.0
+        ((q, _),) = HungarianMatcher(score=1.0)(logits, [masks], confidence)
+        assert q.tolist() == [confident]
+    # a much better mask still wins over a confident poor one
+    logits[0, 1] = torch.where(masks[0], -5.0, 5.0)
+    ((q, _),) = HungarianMatcher(score=1.0)(logits, [masks], torch.tensor([[-3.0, 3.0]]))
+    assert q.tolist() == [0]
+
+
+def test_mask_cost_prefers_the_right_mask():
+    masks = torch.tensor([[1, 1, 0, 0], [0, 0, 1, 1]], dtype=torch.bool)
+    logits = torch.where(masks, 5.0, -5.0)
+    cost = mask_cost(logits, masks)
+    assert cost[0, 0] < cost[0, 1] and cost[1, 1] < cost[1, 0]
+
+
+# --- targets ----------------------------------------------------------------------
+
+
+def _item(parent, jtype, labels):
+    P = len(parent)
+    return {
+        "labels": torch.tensor(labels),
+        "part_parent": torch.tensor(parent),
+        "part_type": torch.tensor(jtype),
+        "part_axis": torch.eye(3)[torch.arange(P) % 3],
+        "part_pivot": torch.arange(P * 3, dtype=torch.float32).view(P, 3),
+        "part_limits": torch.zeros(P, 2),
+        "part_class": torch.arange(P),
+    }
+
+
+def test_rigid_parts_merge_fixed_links_and_drop_hidden_ones():
+    # 0 body; 1 door (revolute) with 2 handle (fixed); 3 drawer box (prismatic, no
+    # points) with 4 knob (revolute) on it
+    item = _item([-1, 0, 1, 0, 3], [0, 1, 0, 2, 1], [0, 0, 1, 2, 2, 4])
+    labels, parts = rigid_parts(item)
+    assert labels.tolist() == [0, 0, 1, 1, 1, 2]
+    assert parts.parent.tolist() == [-1, 0, 0]  # the knob hangs from the body now
+    assert parts.joint_type.tolist() == [0, 1, 1]
+    assert parts.part_class.tolist() == [0, 1, 4]
+    assert parts.masks.sum(0).eq(1).all()
+
+
+def test_flip_twice_is_identity_and_keeps_motion():
+    parts = PartTargets(
+        torch.ones(2, 3, dtype=torch.bool), torch.tensor([-1, 0]), torch.tensor([0, 1]),
+        torch.nn.functional.normalize(torch.tensor([[0.0, 0, 1], [0.3, 0.2, 0.9]]), dim=-1),
+        torch.tensor([[0.0, 0, 0], [0.2, -0.1, 0.0]]),
+        torch.zeros(2, 2),
+        torch.zeros(2, dtype=torch.long),
+    )  # fmt: skip
+    p = torch.tensor([[0.4, 0.3, 0.1], [0.1, -0.2, 0.3], [0.0, 0.0, 0.2]])
+    n = torch.nn.functional.normalize(p, dim=-1)
+    p1, _, f1 = flip_x(*flip_x(p, n, parts))
+    torch.testing.assert_close(p1, p)
+    torch.testing.assert_close(f1.axis, parts.axis)
+
+    def rotate(x, axis, pivot, angle):
+        from scipy.spatial.transform import Rotation
+
+        R = torch.tensor(
+            Rotation.from_rotvec(axis.numpy() * angle).as_matrix(), dtype=torch.float32
+        )
+        return (x - pivot) @ R.T + pivot
+
+    pm, _, fm = flip_x(p, n, parts)
+    moved_then_mirrored = rotate(p, parts.axis[1], parts.pivot[1], 0.7) * torch.tensor([-1.0, 1, 1])
+    mirrored_then_moved = rotate(pm, fm.axis[1], fm.pivot[1], 0.7)
+    torch.testing.assert_close(moved_then_mirrored, mirrored_then_moved, atol=1e-5, rtol=0)
+
+
+def test_learning_rate_warms_up_and_decays():
+    stage = StageConfig("III", 100, ("mask_dice",), ("decoder",), lr=1e-3, warmup=10)
+    rates = [learning_rate(stage, k, 1e-6) for k in range(100)]
+    assert rates[0] == pytest.approx(1e-5)
+    assert max(rates) == pytest.approx(1e-3, rel=1e-2)
+    assert all(a >= b for a, b in itertools.pairwise(rates[10:]))
+    assert rates[-1] < 1e-4
+
+
+def test_stage_config_rejects_unknown_names():
+    with pytest.raises(ValueError, match="unknown loss terms \\['bogus'\\]"):
+        StageConfig("I", 1, ("bogus",), ("encoder",))
+    with pytest.raises(ValueError, match="unknown module groups \\['head'\\]"):
+        StageConfig("I", 1, ("triplet",), ("head",))
+
+
+# --- training ------------------------------------------------------------------------
+
+
+def _losses(out):
+    with (out / "log.csv").open() as f:
+        return [float(r["loss"]) for r in csv.DictReader(f)]
+
+
+def test_two_step_training_smoke(shards, tmp_path):
+    """Two steps on one batch: the loss is finite and falls."""
+    stages = (StageConfig("III", 2, STAGE3, ALL_GROUPS, lr=2e-3, warmup=0),)
+    cfg = TrainConfig(
+        data=(str(shards),), out=str(tmp_path / "run"), stages=stages, batch_size=2,
+        points=512, flip=False, log_every=1, checkpoint_every=100, grad_clip=1.0,
+    )  # fmt: skip
+    torch.manual_seed(0)
+    final = train(cfg, TINY)
+    losses = _losses(tmp_path / "run")
+    assert len(losses) == 2 and all(np.isfinite(losses))
+    assert losses[1] < losses[0]
+    assert (final / "config.json").exists() and (final / "model.safetensors").exists()
+
+
+def test_stages_freeze_and_resume(shards, tmp_path):
+    """Each stage changes only its own modules, and a resumed run continues the schedule."""
+    from objectrec.model import load_checkpoint
+
+    stages = (
+        StageConfig("I", 1, ("triplet",), ("encoder", "reasoner"), warmup=0),
+        StageConfig("II", 2, ("category",), ("query_init",), warmup=0),
+        StageConfig("IV", 1, ("structure",), ("tree",), warmup=0),
+    )
+    out = tmp_path / "run"
+    cfg = TrainConfig(
+        data=(str(shards),), out=str(out), stages=stages, batch_size=2, points=256,
+        log_every=1, checkpoint_every=1,
+    )  # fmt: skip
+    previous = None
+    for n, changed in ((1, ("encoder.", "reasoner.")), (2, ("decoder.init.",)), (3, ("tree.",))):
+        train(cfg.replace(stages=stages[:n]), TINY, resume=n > 1)
+        params = dict(load_checkpoint(out / "final").named_parameters())
+        if previous is not None:
+            moved = {name for name, p in params.items() if not torch.equal(p, previous[name])}
+            assert moved and all(name.startswith(changed) for name in moved), moved
+        previous = params
+    rows = list(csv.DictReader((out / "log.csv").open()))
+    assert [r["stage"] for r in rows] == ["I", "II", "II", "IV"]
+
+
+def test_cli(shards, tmp_path):
+    out = tmp_path / "cli"
+    code = main(["--data", str(shards), "--out", str(out), "--steps", "1,1,1,1",
+                 "--batch-size", "2", "--points", "256", "--queries", "4", "--d2", "32",
+                 "--triplane", "8", "--decoder-layers", "1"])  # fmt: skip
+    assert code == 0
+    assert (out / "final" / "model.safetensors").exists()
+    assert len(_losses(out)) == 4
+    assert main(["--data", str(shards), "--out", str(out), "--steps", "1,2"]) == 2
