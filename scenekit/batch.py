@@ -39,6 +39,20 @@ class SceneResult:
         return self.report is not None and self.report.ok
 
 
+def _share_cores(threads: int) -> None:
+    """Pool initializer: give each worker its share of the cores.
+
+    torch (the network) otherwise starts one thread per core in every worker,
+    and oversubscribed cores make it several times slower.
+    """
+    os.environ["OMP_NUM_THREADS"] = str(threads)
+    try:
+        import torch
+    except ImportError:
+        return
+    torch.set_num_threads(threads)
+
+
 def _build_one(scene: str, out: str, options: BuildOptions) -> SceneResult:
     try:
         return SceneResult(scene, out, report=build_scene(scene, out, options=options))
@@ -74,7 +88,8 @@ def build_scenes(
     """Build every scene; results in the order given.
 
     Without ``executor``, a pool of ``workers`` local processes (default: the
-    CPU count) is started for the call (spawned, so torch's threads are safe).
+    CPU count) is started for the call (spawned, so torch's threads are safe),
+    each with its share of the cores for torch.
     ``on_done(result)`` is called as each scene finishes.
     """
     scenes = [str(s) for s in scenes]
@@ -82,9 +97,12 @@ def build_scenes(
     options = options or BuildOptions()
     own = executor is None
     if own:
+        workers = max(1, min(workers or os.cpu_count() or 1, len(scenes)))
         executor = ProcessPoolExecutor(
-            max_workers=workers or os.cpu_count() or 1,
+            max_workers=workers,
             mp_context=multiprocessing.get_context("spawn"),
+            initializer=_share_cores,
+            initargs=(max(1, (os.cpu_count() or 1) // workers),),
         )
     try:
         futures = {
