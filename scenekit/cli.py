@@ -28,9 +28,7 @@ from __future__ import annotations
 import argparse
 import json
 import logging
-import shutil
 import sys
-import tempfile
 from pathlib import Path
 
 EXIT_OK, EXIT_ERROR, EXIT_USAGE, EXIT_INPUT, EXIT_PARTIAL, EXIT_INVALID = 0, 1, 2, 3, 4, 5
@@ -305,23 +303,17 @@ def _export_example(name: str, out: Path, decompose: bool) -> list[Path]:
     from assetio import examples, write_mjcf, write_urdf, write_usd
     from assetio.collision import CollisionConfig, with_collision
 
+    from .pipeline import staged_folder
+
     obj = with_collision(
         getattr(examples, name)(), CollisionConfig(method="coacd" if decompose else "hull")
     )
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
-    try:
+    with staged_folder(out) as tmp:
         files = [
             write_usd(tmp / f"{name}.usda", obj),
             write_urdf(obj, tmp / "urdf" / f"{name}.urdf"),
             write_mjcf(obj, tmp / "mjcf" / f"{name}.xml"),
         ]
-        if out.exists():
-            shutil.rmtree(out)
-        tmp.rename(out)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
     return [out / f.relative_to(tmp) for f in files]
 
 

@@ -32,7 +32,8 @@ import os
 import shutil
 import tempfile
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Any
@@ -49,7 +50,7 @@ from objectrec.protocol import Reconstructor
 
 from .reconstructors import get_reconstructor
 
-__all__ = ["FORMATS", "BuildOptions", "BuildReport", "ObjectReport", "build_scene"]
+__all__ = ["FORMATS", "BuildOptions", "BuildReport", "ObjectReport", "build_scene", "staged_folder"]
 
 log = logging.getLogger(__name__)
 
@@ -162,9 +163,7 @@ def build_scene(
         reports.append(report)
 
     out = Path(out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    staging = Path(tempfile.mkdtemp(prefix=f".{out.name}.partial-", dir=out.parent))
-    try:
+    with staged_folder(out) as staging:
         files = _export(staging, placed, reports, options, progress)
         report = BuildReport(
             scene=scene.name,
@@ -182,10 +181,6 @@ def build_scene(
                 r.preview = str(path.relative_to(staging))
                 report.files.append(r.preview)
             (staging / "report.json").write_text(json.dumps(report.to_json(), indent=2) + "\n")
-        _publish(staging, out)
-    except BaseException:
-        shutil.rmtree(staging, ignore_errors=True)
-        raise
     return report
 
 
@@ -326,6 +321,20 @@ def _export(
         for report in reports:  # one stage for all objects: its time is shared
             report.timings["export"] += (time.perf_counter() - t) / len(reports)
     return [str(f.relative_to(stage)) for f in files]
+
+
+@contextmanager
+def staged_folder(out: Path) -> Iterator[Path]:
+    """An empty folder beside ``out`` to write into: when the block ends it
+    replaces ``out`` whole (an older build included); when it raises, it is removed."""
+    out.parent.mkdir(parents=True, exist_ok=True)
+    staging = Path(tempfile.mkdtemp(prefix=f".{out.name}.partial-", dir=out.parent))
+    try:
+        yield staging
+        _publish(staging, out)
+    except BaseException:
+        shutil.rmtree(staging, ignore_errors=True)
+        raise
 
 
 def _publish(staging: Path, out: Path) -> None:

@@ -139,7 +139,6 @@ def _moving_mass(stage, body: str) -> float:
 
 
 def _simulate(path, verdicts, first_joint, anchored, seconds) -> None:
-    from assetio.errors import AssetError
     from assetio.sim import drive_newton
 
     targets = {p: t for p, t, _, _ in first_joint.values()}
@@ -153,7 +152,7 @@ def _simulate(path, verdicts, first_joint, anchored, seconds) -> None:
         gains[p] = (ke, 2.0 * math.sqrt(ke * inertia))
     try:
         result = drive_newton(path, targets, gains, seconds=seconds)
-    except (AssetError, Exception) as e:  # Newton rejects the stage: every object fails
+    except Exception as e:  # Newton rejects the stage: every object fails
         for v in verdicts.values():
             v.checks["newton"] = False
             v.notes.append(f"newton: {type(e).__name__}: {e}")

@@ -85,6 +85,7 @@ class SceneViewer:
                 color=_rgb(colors[link.name]),
                 flat_shading=False,
             )
+            # children of the link's node: viser moves them with it (they are in the link frame)
             for k, piece in enumerate(link.collision or ()):
                 self._collision.append(
                     self.server.scene.add_mesh_simple(
@@ -137,12 +138,6 @@ class SceneViewer:
                 self._axes[key] = self.server.scene.add_line_segments(
                     f"/axes/{key}", points, colors=(255, 200, 0), thickness=0.01
                 )
-        for piece in self._collision:
-            link_oid, link_name = piece.name.split("/")[2:4]
-            if link_oid == oid:
-                W = T @ poses[link_name]
-                piece.position = tuple(W[:3, 3])
-                piece.wxyz = tuple(quat_wxyz(W[:3, :3]))
 
     # -- the side panel ----------------------------------------------------------------------
 

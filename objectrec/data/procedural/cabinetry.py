@@ -21,6 +21,7 @@ from .parts import (
     box,
     front_leaf,
     knob,
+    open_box,
     recessed_front,
     rounded_box,
     tab_pull,
@@ -253,22 +254,11 @@ def _door(asm, parent, name, rect, y_back, hinge, style: FrontStyle) -> None:
     )
 
 
-def _drawer_box(x0, x1, y0, y1, z0, z1, t=0.012) -> list:
-    """Bottom and four walls of an open-top drawer box."""
-    return [
-        box((x0, y0, z0), (x1, y1, z0 + t)),
-        box((x0, y0, z0 + t), (x0 + t, y1, z1)),
-        box((x1 - t, y0, z0 + t), (x1, y1, z1)),
-        box((x0 + t, y0, z0 + t), (x1 - t, y0 + t, z1)),
-        box((x0 + t, y1 - t, z0 + t), (x1 - t, y1, z1)),
-    ]
-
-
 def drawer(asm, parent, name, cell: Cell, rect, y_back, style: FrontStyle, y_start) -> None:
     c = 0.004  # clearance to the carcass
     depth = (cell.y_back - 0.01) - y_start
     top = cell.z1 - max(0.01, 0.15 * (cell.z1 - cell.z0))
-    meshes = _drawer_box(cell.x0 + c, cell.x1 - c, y_back, y_start + depth, cell.z0 + c, top)
+    meshes = open_box(cell.x0 + c, cell.x1 - c, y_back, y_start + depth, cell.z0 + c, top)
     meshes += _front_with_handle(rect, y_back, style, horizontal=True)
     x0, x1, z0, z1 = rect
     asm.add(

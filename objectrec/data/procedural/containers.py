@@ -20,6 +20,7 @@ from .parts import (
     cylinder,
     hinge_axis,
     lathe,
+    open_box,
     ring,
     rounded_box,
 )
@@ -47,17 +48,6 @@ SUITCASE_VARIANTS = ("hardshell", "two_wheel", "briefcase")
 POT_VARIANTS = ("stockpot", "saucepan", "dutch_oven", "pressure_cooker")
 
 
-def _open_box(x0, x1, y0, y1, z0, z1, t) -> list:
-    """Bottom and four walls of an open-top box (abutting, watertight)."""
-    return [
-        box((x0, y0, z0), (x1, y1, z0 + t)),
-        box((x0, y0, z0 + t), (x0 + t, y1, z1)),
-        box((x1 - t, y0, z0 + t), (x1, y1, z1)),
-        box((x0 + t, y0, z0 + t), (x1 - t, y0 + t, z1)),
-        box((x0 + t, y1 - t, z0 + t), (x1 - t, y1, z1)),
-    ]
-
-
 def _back_lid(asm, parent, name, x0, x1, y0, y1, z, t, top, label="lid", extra=()) -> None:
     """A lid resting at height ``z`` hinged at its back edge (``y1``), opening up."""
     meshes = [rounded_box((x0, y0, z), (x1, y1, z + t), min(0.004, t / 3)), *extra]
@@ -78,7 +68,7 @@ def storage_box(rng: np.random.Generator, variant: str) -> Assembly:
     g = rng.uniform(0.002, 0.004)
     asm = Assembly()
     z_bottom = h * 0.35 if small else 0.0
-    walls = _open_box(-w / 2, w / 2, -d / 2, d / 2, z_bottom, h, t)
+    walls = open_box(-w / 2, w / 2, -d / 2, d / 2, z_bottom, h, t)
     if small:  # a drawer bay under the tray: sides, back and a floor
         walls += [
             box((-w / 2, -d / 2, 0), (-w / 2 + t, d / 2, z_bottom)),
@@ -119,7 +109,7 @@ def storage_box(rng: np.random.Generator, variant: str) -> Assembly:
         c = 0.003
         dz0, dz1 = t * 0.6 + c, z_bottom - c
         front = box((-w / 2 + t + c, -d / 2 - 0.008, dz0), (w / 2 - t - c, -d / 2 + 0.004, dz1))
-        tray = _open_box(-w / 2 + t + c, w / 2 - t - c, -d / 2 + 0.004, d / 2 - t - c,
+        tray = open_box(-w / 2 + t + c, w / 2 - t - c, -d / 2 + 0.004, d / 2 - t - c,
                          dz0, dz1 - 0.004, 0.004)  # fmt: skip
         pull = cylinder((0, -d / 2 - 0.008, (dz0 + dz1) / 2), (0, -d / 2 - 0.02, (dz0 + dz1) / 2),
                         0.006, 12)  # fmt: skip
@@ -150,7 +140,7 @@ def trash_can(rng: np.random.Generator, variant: str) -> Assembly:
         body = [lathe([(0, 0), (r * 0.92, 0), (r, h), (r - t, h), (r * 0.92 - t, t), (0, t)],
                       (0, 0, 0), Z, 28)]  # fmt: skip
     else:
-        body = _open_box(-r, r, -r * 0.8, r * 0.8, 0.0, h, t)
+        body = open_box(-r, r, -r * 0.8, r * 0.8, 0.0, h, t)
     half_y = r if round_body else r * 0.8
     g = 0.003
     lt = rng.uniform(0.01, 0.02)
@@ -236,7 +226,7 @@ def bucket(rng: np.random.Generator, variant: str) -> Assembly:
     h, t = rng.uniform(0.2, 0.35), rng.uniform(0.003, 0.006)
     asm = Assembly()
     if variant == "square":
-        body = _open_box(-rt, rt, -rt, rt, 0.0, h, t)
+        body = open_box(-rt, rt, -rt, rt, 0.0, h, t)
         half = rt
     else:
         body = [
@@ -445,10 +435,10 @@ def _briefcase(rng) -> Assembly:
     asm = Assembly()
     wall = 0.006
     # lying flat: the lower shell is the body, the upper shell the lid (hinged at the back)
-    lower = _open_box(-w / 2, w / 2, -h / 2, h / 2, 0.0, d / 2, wall)
+    lower = open_box(-w / 2, w / 2, -h / 2, h / 2, 0.0, d / 2, wall)
     asm.add("body", "body", lower, density=PLASTIC)
     g = 0.002
-    upper = _open_box(-w / 2, w / 2, -h / 2, h / 2, 0.0, d / 2, wall)
+    upper = open_box(-w / 2, w / 2, -h / 2, h / 2, 0.0, d / 2, wall)
     flip = np.diag([1.0, -1.0, -1.0, 1.0])  # a half turn about X, onto the body
     flip[2, 3] = d + g
     upper = [m.apply_transform(flip) for m in upper]

@@ -34,6 +34,7 @@ __all__ = [
     "knob",
     "lathe",
     "normalise",
+    "open_box",
     "push_button",
     "recessed_front",
     "ring",
@@ -61,6 +62,17 @@ def box(lo, hi) -> trimesh.Trimesh:
     """Axis-aligned box between corners ``lo`` and ``hi`` (3,), any order."""
     lo, hi = np.asarray(lo, dtype=float), np.asarray(hi, dtype=float)
     return trimesh.creation.box(bounds=np.stack([np.minimum(lo, hi), np.maximum(lo, hi)]))
+
+
+def open_box(x0, x1, y0, y1, z0, z1, t: float = 0.012) -> list[trimesh.Trimesh]:
+    """Bottom and four walls of an open-top box (abutting, watertight): drawers, bins, trays."""
+    return [
+        box((x0, y0, z0), (x1, y1, z0 + t)),
+        box((x0, y0, z0 + t), (x0 + t, y1, z1)),
+        box((x1 - t, y0, z0 + t), (x1, y1, z1)),
+        box((x0 + t, y0, z0 + t), (x1 - t, y0 + t, z1)),
+        box((x0 + t, y1 - t, z0 + t), (x1 - t, y1, z1)),
+    ]
 
 
 def _octant_directions(segments: int) -> np.ndarray:
