@@ -32,6 +32,13 @@ class ModelConfig:
     triplane_width: int = 32
     """Token width inside the Part Contrast Transformer (tokens are lifted
     from d1 + 1 channels: the projected features and the point density)."""
+    local_k: int = 0
+    """k nearest neighbours of the local point branch (EdgeConv over the
+    surface points, added to H) that sees detail finer than a tri-plane cell
+    or a latent voxel: knobs, buttons, the gaps between drawer fronts. 0: off
+    (the paper has no such branch)."""
+    local_width: int = 32
+    """Channels of the local point branch."""
     contrast_layers: int = 2
     """Self-attention layers of the Part Contrast Transformer."""
     contrast_heads: int = 2
@@ -61,6 +68,8 @@ class ModelConfig:
     """M, surface points the reconstructor samples per object [100k]."""
 
     def __post_init__(self) -> None:
+        if self.local_k < 0 or self.local_width <= 0:
+            raise ValueError("ModelConfig: local_k must be >= 0 and local_width > 0")
         for name in ("grid", "d1", "triplane", "triplane_width", "d2", "queries", "heads"):
             if getattr(self, name) <= 0:
                 raise ValueError(f"ModelConfig.{name}: must be > 0, got {getattr(self, name)}")

@@ -11,6 +11,10 @@ Shapes (B objects, M points, N_t tri-plane resolution):
   concatenated -> (B, M, 3 w); an MLP lifts them (with F_geo, a skip the
   paper does not have, so detail finer than a tri-plane cell survives) to
   H (B, M, d2).
+- ``LocalGeometry`` (``local_k > 0``, not in the paper): EdgeConv over each
+  point's k nearest surface points (offsets and normals), max- and
+  mean-pooled -> (B, M, w_l), projected and added to H; the projection starts
+  at zero, so a checkpoint without the branch warm-starts one with it.
 """
 
 from __future__ import annotations
@@ -23,7 +27,7 @@ from torch import nn
 
 from .config import ModelConfig
 
-__all__ = ["PartAwareSemanticReasoner", "project_triplanes", "triquery"]
+__all__ = ["LocalGeometry", "PartAwareSemanticReasoner", "project_triplanes", "triquery"]
 
 _PLANES = ((0, 1), (1, 2), (2, 0))
 """Coordinate pairs (u, v) of the XY, YZ and ZX planes."""
@@ -99,6 +103,47 @@ class _TransformerLayer(nn.Module):
         return x + self.ffn(self.norm2(x))
 
 
+class LocalGeometry(nn.Module):
+    """points, normals (B, M, 3) -> (B, M, d2): EdgeConv over k nearest neighbours.
+
+    Edge features of point i and neighbour j are ``((p_j - p_i) / scale, n_j,
+    n_i)``; a shared MLP maps each edge to ``width`` channels, max and mean
+    over the k edges are concatenated and projected to d2. ``scale`` (0.05,
+    a few point spacings) keeps the offsets near unit size.
+    """
+
+    scale = 0.05
+
+    def __init__(self, k: int, width: int, d2: int) -> None:
+        super().__init__()
+        self.k = k
+        self.edge = nn.Sequential(
+            nn.Linear(9, width), nn.GELU(), nn.Linear(width, width), nn.GELU()
+        )
+        self.out = nn.Linear(2 * width, d2)
+        nn.init.zeros_(self.out.weight)
+        nn.init.zeros_(self.out.bias)
+
+    @staticmethod
+    def neighbours(points: torch.Tensor, k: int) -> torch.Tensor:
+        """Indices (B, M, k) of each point's k nearest other points."""
+        with torch.no_grad():
+            d = torch.cdist(points.float(), points.float())
+            k = min(k, points.shape[1] - 1)
+            return d.topk(k + 1, dim=-1, largest=False).indices[..., 1:]
+
+    def forward(self, points: torch.Tensor, normals: torch.Tensor) -> torch.Tensor:
+        B, M, _ = points.shape
+        idx = self.neighbours(points, self.k)  # (B, M, k)
+        flat = idx.reshape(B, -1, 1).expand(-1, -1, 3)
+        p_j = points.gather(1, flat).view(B, M, -1, 3)
+        n_j = normals.gather(1, flat).view(B, M, -1, 3)
+        n_i = normals[:, :, None].expand_as(n_j)
+        edges = torch.cat([(p_j - points[:, :, None]) / self.scale, n_j, n_i], dim=-1)
+        e = self.edge(edges)
+        return self.out(torch.cat([e.amax(2), e.mean(2)], dim=-1))
+
+
 class PartAwareSemanticReasoner(nn.Module):
     """points, normals (B, M, 3), F_geo (B, M, d1) -> H (B, M, d2)."""
 
@@ -118,6 +163,9 @@ class PartAwareSemanticReasoner(nn.Module):
         self.mlp = nn.Sequential(
             nn.Linear(3 * w + cfg.d1 + 3, cfg.d2), nn.GELU(), nn.Linear(cfg.d2, cfg.d2)
         )
+        self.local = (
+            LocalGeometry(cfg.local_k, cfg.local_width, cfg.d2) if cfg.local_k > 0 else None
+        )
 
     def forward(
         self, points: torch.Tensor, normals: torch.Tensor, f_geo: torch.Tensor
@@ -132,4 +180,7 @@ class PartAwareSemanticReasoner(nn.Module):
         x = self.norm(x)
         refined = x.view(B, 3, R, R, -1).permute(0, 1, 4, 2, 3)  # (B, 3, w, R, R)
         feats = [triquery(refined, points, self.extent), f_geo, normals]
-        return self.mlp(torch.cat(feats, dim=-1))
+        h = self.mlp(torch.cat(feats, dim=-1))
+        if self.local is not None:
+            h = h + self.local(points, normals)
+        return h

@@ -16,6 +16,7 @@ kinematics at rest adds back), so the object at rest is the input mesh.
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 import os
 from dataclasses import dataclass
@@ -302,6 +303,8 @@ class MonoArtReconstructor:
             ``objectrec/weights``.
         config: inference settings.
         device: torch device.
+        **settings: :class:`ReconstructorConfig` fields that override
+            ``config``'s (``objectrec eval -r monoart -O confidence=0.4``).
     """
 
     name = "monoart"
@@ -311,8 +314,14 @@ class MonoArtReconstructor:
         checkpoint: str | Path | None = None,
         config: ReconstructorConfig | None = None,
         device: str = "cpu",
+        **settings,
     ) -> None:
-        self.config = config or ReconstructorConfig()
+        known = {f.name for f in dataclasses.fields(ReconstructorConfig)}
+        if unknown := sorted(set(settings) - known):
+            raise TypeError(
+                f"MonoArtReconstructor: unknown settings {unknown} (known: {sorted(known)})"
+            )
+        self.config = dataclasses.replace(config or ReconstructorConfig(), **settings)
         if self.config.threads > 0:
             torch.set_num_threads(self.config.threads)
         checkpoint = checkpoint or os.environ.get(CHECKPOINT_ENV) or DEFAULT_CHECKPOINT

@@ -3,7 +3,8 @@
     objectrec train --data .scratch/data/train --out runs/monoart \\
         [--steps 150,50,1000,100] [--lr 5e-4] [--batch-size 4] [--points 2048] \\
         [--queries 24] [--decoder-layers 3] [--triplane 24] [--d2 128] \\
-        [--no-triplet] [--match-score 1.0] [--device cpu|cuda] [--threads N] [--amp] [--resume] [-v]
+        [--no-triplet] [--match-score 1.0] [--local-k 16] [--init CHECKPOINT] \\
+        [--device cpu|cuda] [--threads N] [--amp] [--resume] [-v]
 
 Runs the four stages in order (``--steps`` gives each stage's step count),
 shows a progress bar with the ETA, writes ``OUT/log.csv``, checkpoints to
@@ -50,6 +51,14 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--threads", type=int, default=0, help="torch CPU threads (0: default)")
     p.add_argument("--amp", action="store_true", help="bf16 autocast")
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument(
+        "--local-k", type=int, default=None,
+        help="k of the local point branch (0: off; default: ModelConfig's, or --init's)",
+    )  # fmt: skip
+    p.add_argument(
+        "--init", metavar="CHECKPOINT",
+        help="warm start: the network is the checkpoint's (plus --local-k), its weights loaded",
+    )  # fmt: skip
     p.add_argument("--resume", action="store_true", help="continue from OUT/last")
     p.add_argument("-v", "--verbose", action="store_true")
     return p
@@ -69,7 +78,8 @@ def _stages(args: argparse.Namespace):
         stages.append(
             replace(
                 stage, steps=n, losses=losses, warmup=min(stage.warmup, n // 5),
-                motion_ramp=round(stage.motion_ramp * ratio),
+                # a warm start has learnt motion already: no ramp
+                motion_ramp=0 if args.init else round(stage.motion_ramp * ratio),
             )
         )  # fmt: skip
     if args.no_triplet:
@@ -83,17 +93,24 @@ def main(argv: list[str] | None = None) -> int:
     logging.basicConfig(
         level=logging.INFO if args.verbose else logging.WARNING, format="%(message)s"
     )
+    from objectrec.model.checkpoint import CheckpointError, read_config
+
     try:
         cfg = TrainConfig(
             data=tuple(args.data), out=args.out, stages=_stages(args), batch_size=args.batch_size,
             points=args.points, checkpoint_every=args.checkpoint_every, device=args.device,
             amp=args.amp, threads=args.threads, seed=args.seed, match_score=args.match_score,
         )  # fmt: skip
-        model_cfg = ModelConfig(
-            queries=args.queries, decoder_layers=args.decoder_layers, triplane=args.triplane,
-            d2=args.d2,
-        )  # fmt: skip
-    except ValueError as e:
+        if args.init:
+            model_cfg = ModelConfig.from_dict(read_config(args.init)["model"])
+        else:
+            model_cfg = ModelConfig(
+                queries=args.queries, decoder_layers=args.decoder_layers,
+                triplane=args.triplane, d2=args.d2,
+            )  # fmt: skip
+        if args.local_k is not None:
+            model_cfg = replace(model_cfg, local_k=args.local_k)
+    except (ValueError, KeyError, OSError, CheckpointError) as e:
         sys.stderr.write(f"objectrec train: {e}\n")
         return 2
 
@@ -121,7 +138,9 @@ def main(argv: list[str] | None = None) -> int:
             def progress(info) -> None:
                 bar.update(task, completed=info.step, stage=info.stage, loss=info.loss)
 
-            final = train(cfg, model_cfg, resume=args.resume, progress=progress)
+            final = train(
+                cfg, model_cfg, resume=args.resume, init=args.init, progress=progress
+            )
     except Exception as e:
         logging.getLogger(__name__).debug("training failed", exc_info=True)
         sys.stderr.write(f"objectrec train: {type(e).__name__}: {e}\n")

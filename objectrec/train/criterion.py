@@ -11,7 +11,9 @@ computes every requested term by name (``loss_<group>`` methods, selected by
 - ``category``: CE of the object category;
 - ``part_class``: CE of the part class S_p^l of matched queries, every layer;
 - ``type``, ``axis`` (1 - |cos|), ``origin`` (L1, angular joints), ``limits``
-  (L1 of centre and span, limited joints): ℓ_motion on matched queries;
+  (L1 of centre and span, limited joints; the true limits are read along the
+  predicted axis's sign, since the axis term is unsigned): ℓ_motion on
+  matched queries;
 - ``structure``: CE of the parent of each matched query over the queries and
   the root candidate.
 """
@@ -170,13 +172,19 @@ class SetCriterion:
         movable = jtype != 0
         angular = (jtype == 1) | (jtype == 3)
         a_pred, a_true = gather("axis", True).float(), gather("axis", False)
-        cos = (F.normalize(a_pred, dim=-1) * F.normalize(a_true, dim=-1)).sum(-1).abs()
-        values["axis"] = (1 - cos)[movable].mean() if movable.any() else zero
+        cos = (F.normalize(a_pred, dim=-1) * F.normalize(a_true, dim=-1)).sum(-1)
+        values["axis"] = (1 - cos.abs())[movable].mean() if movable.any() else zero
+        # The axis loss is unsigned, but limits are signed along the axis: a
+        # joint about -a moving over [-hi, -lo] is the joint about a over
+        # [lo, hi]. Express the true limits along the predicted axis's sign,
+        # so a drawer predicted with a flipped axis still opens outwards.
+        flip = (cos.detach() < 0)[:, None]
         o_pred, o_true = gather("pivot", True).float(), gather("pivot", False)
         values["origin"] = (
             (o_pred - o_true).abs().sum(-1)[angular].mean() if angular.any() else zero
         )
         lim_true = gather("limits", False)
+        lim_true = torch.where(flip, -lim_true.flip(-1), lim_true)
         limited = torch.isfinite(lim_true).all(-1) & movable
         if limited.any():
             lo, hi = lim_true[limited, 0], lim_true[limited, 1]

@@ -107,6 +107,19 @@ def _load_optimizer(path: Path, model: MonoArtNet, opt: torch.optim.Optimizer) -
             opt.state[p][field] = value.to(p.device)
 
 
+def _warm_start(model: MonoArtNet, folder: Path) -> None:
+    weights = folder / "model.safetensors"
+    if not weights.exists():
+        raise FileNotFoundError(f"{weights}: no such file (--init needs a checkpoint folder)")
+    try:
+        result = model.load_state_dict(load_file(str(weights)), strict=False)
+    except RuntimeError as e:
+        raise ValueError(f"{weights}: does not fit the network ({e})") from e
+    if result.unexpected_keys:
+        raise ValueError(f"{weights}: weights the network has no place for: {result.unexpected_keys}")
+    log.info("warm start from %s (%d new tensors)", folder, len(result.missing_keys))
+
+
 class _FeaturesOnly:
     """What stage I's criterion needs when only the triplet loss is on."""
 
@@ -119,9 +132,15 @@ def train(
     model_cfg: ModelConfig | None = None,
     *,
     resume: bool = False,
+    init: str | Path | None = None,
     progress: Callable[[StepInfo], None] | None = None,
 ) -> Path:
-    """Train and return the folder of the final checkpoint (``out/final``)."""
+    """Train and return the folder of the final checkpoint (``out/final``).
+
+    ``init`` warm-starts from a checkpoint folder: its weights are loaded into
+    the network ``model_cfg`` builds; parameters the checkpoint lacks (a branch
+    it was trained without) keep their initialisation. ``resume`` wins over it.
+    """
     from objectrec.data.dataset import ShardDataset
 
     out = Path(cfg.out)
@@ -137,6 +156,8 @@ def train(
         model_cfg = model_cfg or ModelConfig()
         torch.manual_seed(cfg.seed)
         model = build_model(model_cfg)
+        if init is not None:
+            _warm_start(model, Path(init))
     if cfg.threads > 0:
         torch.set_num_threads(cfg.threads)
     device = torch.device(cfg.device)

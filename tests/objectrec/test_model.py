@@ -20,7 +20,7 @@ from objectrec.model import (
 )
 from objectrec.model.geometry import sample_latent, voxelize
 from objectrec.model.network import PROTOTYPES, load_prototypes
-from objectrec.model.reasoner import project_triplanes, triquery
+from objectrec.model.reasoner import LocalGeometry, project_triplanes, triquery
 
 TINY = ModelConfig(
     grid=16, encoder_width=8, triplane=8, triplane_width=16, d2=32, queries=6,
@@ -64,6 +64,35 @@ def test_points_are_a_set():
     a, b = model(p, n), model(p[:, perm], n[:, perm])
     torch.testing.assert_close(a.masks[..., perm], b.masks, atol=1e-4, rtol=1e-4)
     torch.testing.assert_close(a.axis, b.axis, atol=1e-4, rtol=1e-4)
+
+
+def test_local_branch_neighbours():
+    p, _ = _points(B=2, M=100)
+    idx = LocalGeometry.neighbours(p, 5)
+    d = torch.cdist(p, p) + torch.eye(100) * 10
+    want = d.topk(5, largest=False).indices
+    assert torch.equal(idx.sort(-1).values, want.sort(-1).values)
+
+
+def test_local_branch_warm_starts_from_a_network_without_it():
+    """The branch's output projection starts at zero: same outputs as without it."""
+    from dataclasses import replace
+
+    torch.manual_seed(0)
+    plain = build_model(TINY).eval()
+    local = build_model(replace(TINY, local_k=8)).eval()
+    result = local.load_state_dict(plain.state_dict(), strict=False)
+    assert result.missing_keys and all(k.startswith("reasoner.local.") for k in result.missing_keys)
+    p, n = _points(B=1)
+    torch.testing.assert_close(plain(p, n).masks, local(p, n).masks)
+    with torch.no_grad():
+        local.reasoner.local.out.weight.normal_()
+    assert not torch.allclose(plain(p, n).masks, local(p, n).masks)
+    # still a function of the point set
+    perm = torch.randperm(p.shape[1])
+    torch.testing.assert_close(
+        local(p, n).masks[..., perm], local(p[:, perm], n[:, perm]).masks, atol=1e-4, rtol=1e-4
+    )
 
 
 def test_latent_plugs_in():

@@ -102,6 +102,13 @@ def test_nothing_confident_gives_one_rigid_part(random_net, cabinet):
     assert len(obj.links[0].mesh.faces) == len(obs.mesh.faces)
 
 
+def test_settings_override_the_config(random_net):
+    r = MonoArtReconstructor(random_net, ReconstructorConfig(points=512), confidence=0.3)
+    assert r.config.points == 512 and r.config.confidence == 0.3
+    with pytest.raises(TypeError, match="unknown settings \\['thresh'\\]"):
+        MonoArtReconstructor(random_net, thresh=0.3)
+
+
 @pytest.mark.parametrize(
     "mesh, message",
     [

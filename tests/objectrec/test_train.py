@@ -201,6 +201,35 @@ def test_stage_config_rejects_unknown_names():
         StageConfig("I", 1, ("triplet",), ("head",))
 
 
+def test_limits_are_read_along_the_predicted_axis_sign():
+    """A drawer predicted about -a must open over [-hi, -lo]: the same motion."""
+    from types import SimpleNamespace
+
+    from objectrec.train.criterion import SetCriterion
+
+    criterion = SetCriterion(TrainConfig(), torch.zeros(()))
+    parts = SimpleNamespace(
+        joint_type=torch.tensor([2]), axis=torch.tensor([[0.0, 1.0, 0.0]]),
+        pivot=torch.zeros(1, 3), limits=torch.tensor([[0.0, 0.3]]),
+    )  # fmt: skip
+    batch = SimpleNamespace(parts=(parts,))
+    matches = [(torch.tensor([0]), torch.tensor([0]))]
+
+    def loss(axis, lo, hi):
+        out = SimpleNamespace(
+            type_logits=torch.tensor([[[0.0, 0.0, 9.0, 0.0]]]), axis=torch.tensor([[axis]]),
+            pivot=torch.zeros(1, 1, 3), limits=torch.tensor([[[(lo + hi) / 2, (hi - lo) / 2]]]),
+        )  # fmt: skip
+        return criterion.loss_motion(out, batch, matches)
+
+    same = loss([0.0, 1.0, 0.0], 0.0, 0.3)
+    flipped = loss([0.0, -1.0, 0.0], -0.3, 0.0)
+    assert float(same["limits"]) < 1e-6 and float(flipped["limits"]) < 1e-6
+    assert float(same["axis"]) < 1e-6 and float(flipped["axis"]) < 1e-6
+    # the flipped axis with the unflipped limits slides into the body: penalised
+    assert float(loss([0.0, -1.0, 0.0], 0.0, 0.3)["limits"]) > 0.25
+
+
 # --- training ------------------------------------------------------------------------
 
 
@@ -259,3 +288,21 @@ def test_cli(shards, tmp_path):
     assert (out / "final" / "model.safetensors").exists()
     assert len(_losses(out)) == 4
     assert main(["--data", str(shards), "--out", str(out), "--steps", "1,2"]) == 2
+
+
+def test_cli_warm_start_adds_the_local_branch(shards, tmp_path):
+    from objectrec.model import load_checkpoint
+
+    first = tmp_path / "first"
+    args = ["--data", str(shards), "--batch-size", "2", "--points", "256"]
+    tiny = ["--queries", "4", "--d2", "32", "--triplane", "8", "--decoder-layers", "1"]
+    assert main([*args, *tiny, "--out", str(first), "--steps", "0,0,1,0"]) == 0
+    second = tmp_path / "second"
+    code = main([*args, "--out", str(second), "--steps", "0,0,1,0", "--init",
+                 str(first / "final"), "--local-k", "4"])  # fmt: skip
+    assert code == 0
+    before = load_checkpoint(first / "final")
+    after = load_checkpoint(second / "final")
+    assert after.cfg.local_k == 4 and after.cfg.d2 == before.cfg.d2 == 32
+    assert after.reasoner.local is not None and before.reasoner.local is None
+    assert main([*args, "--out", str(tmp_path / "x"), "--init", str(tmp_path / "none")]) == 2
