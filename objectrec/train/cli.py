@@ -138,9 +138,7 @@ def main(argv: list[str] | None = None) -> int:
             def progress(info) -> None:
                 bar.update(task, completed=info.step, stage=info.stage, loss=info.loss)
 
-            final = train(
-                cfg, model_cfg, resume=args.resume, init=args.init, progress=progress
-            )
+            final = train(cfg, model_cfg, resume=args.resume, init=args.init, progress=progress)
     except Exception as e:
         logging.getLogger(__name__).debug("training failed", exc_info=True)
         sys.stderr.write(f"objectrec train: {type(e).__name__}: {e}\n")

@@ -116,7 +116,8 @@ def _warm_start(model: MonoArtNet, folder: Path) -> None:
     except RuntimeError as e:
         raise ValueError(f"{weights}: does not fit the network ({e})") from e
     if result.unexpected_keys:
-        raise ValueError(f"{weights}: weights the network has no place for: {result.unexpected_keys}")
+        unexpected = ", ".join(result.unexpected_keys)
+        raise ValueError(f"{weights}: weights the network has no place for: {unexpected}")
     log.info("warm start from %s (%d new tensors)", folder, len(result.missing_keys))
 
 
