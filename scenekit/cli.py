@@ -4,6 +4,7 @@
     scenekit build a/scene.json b/scene.json -o out/ --workers 2   # -> out/a/, out/b/
     scenekit build --cluster tcp://HOST:8786 scenes/*/scene.json -o out/
     scenekit validate out/scene.usda             # validators, physics parse, Newton, per object
+                                                 # (or the build folder, out/)
     scenekit info out/                           # a summary of a build
     scenekit render out/ --states 6              # out/previews/<id>.png
     scenekit view out/ --port 8080               # a web page with a slider per joint
@@ -359,7 +360,7 @@ def _parser() -> argparse.ArgumentParser:
     b.set_defaults(run=_cmd_build)
 
     v = sub.add_parser("validate", help="check a built stage in USD validators and Newton")
-    v.add_argument("stage", type=Path)
+    v.add_argument("stage", type=Path, help="a built scene.usda, or its build folder")
     v.add_argument("--seconds", type=float, default=1.0, help="simulated time")
     v.set_defaults(run=_cmd_validate)
 

@@ -66,8 +66,20 @@ def validate_stage(path: str | os.PathLike, seconds: float = 1.0) -> list[Object
     """Check every object of the stage at ``path`` (see the module doc)."""
     from pxr import Usd, UsdPhysics
 
+    from pxr import Tf
+
     path = Path(path)
-    stage = Usd.Stage.Open(str(path))
+    if path.is_dir():  # a build folder: its stage
+        if not (path / "scene.usda").is_file():
+            raise FileNotFoundError(f"{path}: a folder without scene.usda (not a scenekit build)")
+        path = path / "scene.usda"
+    if not path.is_file():
+        raise FileNotFoundError(f"{path}: no such file")
+    try:
+        stage = Usd.Stage.Open(str(path))
+    except Tf.ErrorException as e:
+        first = str(e).strip().splitlines()[-1].strip()
+        raise ValueError(f"{path}: cannot open as a USD stage ({first})") from None
     if stage is None:
         raise FileNotFoundError(f"{path}: cannot open as a USD stage")
     root = stage.GetPrimAtPath(_ROOT)

@@ -2,8 +2,11 @@
 
 :func:`evaluate_dataset` is the library entry point: no printing, no progress
 bar; it calls ``progress(done, total, result)`` after each object. With
-``workers > 1`` objects are spread over processes (the dataset and the
-reconstructor are pickled to them; each worker builds its own samples).
+``workers > 1`` objects are spread over spawned processes (the dataset and
+the reconstructor are pickled once to each; each worker builds its own
+samples and gets its share of the cores for torch). Spawned, not forked: a
+child forked from a parent whose torch/OpenMP thread pool has run can hang
+for ever.
 Results come back in dataset order whatever the number of workers, and are
 the same for any number of workers (every sampling is seeded).
 
@@ -18,6 +21,8 @@ from __future__ import annotations
 
 import logging
 import math
+import multiprocessing
+import os
 import time
 from collections.abc import Callable
 from concurrent.futures import ProcessPoolExecutor, as_completed
@@ -123,6 +128,25 @@ def _run_one(
     return evaluate_sample(reconstructor, sample, config, keep=keep)
 
 
+_WORKER: dict[str, object] = {}
+"""A pool worker's reconstructor and dataset, set once by :func:`_init_worker`."""
+
+
+def _init_worker(reconstructor: Reconstructor, dataset: Dataset, threads: int) -> None:
+    os.environ["OMP_NUM_THREADS"] = str(threads)
+    try:
+        import torch
+    except ImportError:
+        pass
+    else:
+        torch.set_num_threads(threads)
+    _WORKER.update(reconstructor=reconstructor, dataset=dataset)
+
+
+def _run_in_worker(i: int, config: EvalConfig, keep: bool) -> ObjectResult:
+    return _run_one(_WORKER["reconstructor"], _WORKER["dataset"], i, config, keep)
+
+
 def evaluate_dataset(
     reconstructor: Reconstructor,
     dataset: Dataset,
@@ -160,10 +184,12 @@ def evaluate_dataset(
             if progress is not None:
                 progress(i + 1, total, results[i])
         return results  # type: ignore[return-value]
-    with ProcessPoolExecutor(max_workers=workers) as pool:
-        futures = {
-            pool.submit(_run_one, reconstructor, dataset, i, config, keep): i for i in range(total)
-        }
+    threads = max(1, (os.cpu_count() or 1) // workers)
+    with ProcessPoolExecutor(
+        max_workers=workers, mp_context=multiprocessing.get_context("spawn"),
+        initializer=_init_worker, initargs=(reconstructor, dataset, threads),
+    ) as pool:  # fmt: skip
+        futures = {pool.submit(_run_in_worker, i, config, keep): i for i in range(total)}
         for done, future in enumerate(as_completed(futures), start=1):
             i = futures[future]
             collect(i, future.result())

@@ -147,6 +147,7 @@ def train(
     out = Path(cfg.out)
     last = out / "last"
     start_stage, start_step = 0, 0
+    saved: dict = {}
     if resume and (last / "config.json").exists():
         saved = read_config(last)
         model = load_checkpoint(last).train()
@@ -186,6 +187,9 @@ def train(
     total = cfg.total_steps
     done = sum(s.steps for s in cfg.stages[:start_stage]) + start_step
     extra = {"train": cfg.to_dict()}
+    warm_from = saved.get("init") if saved else init
+    if warm_from is not None:
+        extra["init"] = str(warm_from)  # where the weights started, for the record
 
     def checkpoint(stage_index: int, stage_step: int, opt) -> None:
         state = {"stage": stage_index, "stage_step": stage_step, "step": done}

@@ -304,5 +304,8 @@ def test_cli_warm_start_adds_the_local_branch(shards, tmp_path):
     before = load_checkpoint(first / "final")
     after = load_checkpoint(second / "final")
     assert after.cfg.local_k == 4 and after.cfg.d2 == before.cfg.d2 == 32
+    from objectrec.model.checkpoint import read_config
+
+    assert read_config(second / "final")["init"] == str(first / "final")
     assert after.reasoner.local is not None and before.reasoner.local is None
     assert main([*args, "--out", str(tmp_path / "x"), "--init", str(tmp_path / "none")]) == 2

@@ -51,3 +51,16 @@ def test_a_broken_joint_fails_its_object_only(stage, tmp_path, capsys):
     assert main(["validate", str(broken)]) == EXIT_INVALID
     assert main(["validate", str(stage)]) == EXIT_OK
     assert main(["validate", str(tmp_path / "missing.usda")]) != EXIT_OK
+
+
+def test_a_build_folder_and_bad_paths(stage, tmp_path, capsys):
+    from scenekit.cli import EXIT_INPUT
+
+    assert main(["validate", str(stage.parent)]) == EXIT_OK
+    assert main(["validate", str(tmp_path)]) == EXIT_INPUT
+    assert "a folder without scene.usda" in capsys.readouterr().err
+    (tmp_path / "notes.txt").write_text("not a stage")
+    assert main(["validate", str(tmp_path / "notes.txt")]) == EXIT_INPUT
+    assert "cannot open as a USD stage" in capsys.readouterr().err
+    assert main(["validate", str(tmp_path / "missing.usda")]) == EXIT_INPUT
+    assert "no such file" in capsys.readouterr().err
