@@ -64,9 +64,7 @@ def _drive_target(lower: float | None, upper: float | None, angular: bool) -> fl
 
 def validate_stage(path: str | os.PathLike, seconds: float = 1.0) -> list[ObjectVerdict]:
     """Check every object of the stage at ``path`` (see the module doc)."""
-    from pxr import Usd, UsdPhysics
-
-    from pxr import Tf
+    from pxr import Tf, Usd, UsdPhysics
 
     path = Path(path)
     if path.is_dir():  # a build folder: its stage
