@@ -13,12 +13,13 @@ for every scene it gets. One scene failing never stops the others: its
 
 from __future__ import annotations
 
-import multiprocessing
 import os
 from collections.abc import Callable, Sequence
-from concurrent.futures import Executor, ProcessPoolExecutor, as_completed
+from concurrent.futures import Executor, as_completed
 from dataclasses import dataclass
 from pathlib import Path
+
+from objectrec.workers import process_pool
 
 from .pipeline import BuildOptions, BuildReport, build_scene
 
@@ -37,20 +38,6 @@ class SceneResult:
     @property
     def ok(self) -> bool:
         return self.report is not None and self.report.ok
-
-
-def _share_cores(threads: int) -> None:
-    """Pool initializer: give each worker its share of the cores.
-
-    torch (the network) otherwise starts one thread per core in every worker,
-    and oversubscribed cores make it several times slower.
-    """
-    os.environ["OMP_NUM_THREADS"] = str(threads)
-    try:
-        import torch
-    except ImportError:
-        return
-    torch.set_num_threads(threads)
 
 
 def _build_one(scene: str, out: str, options: BuildOptions) -> SceneResult:
@@ -98,12 +85,7 @@ def build_scenes(
     own = executor is None
     if own:
         workers = max(1, min(workers or os.cpu_count() or 1, len(scenes)))
-        executor = ProcessPoolExecutor(
-            max_workers=workers,
-            mp_context=multiprocessing.get_context("spawn"),
-            initializer=_share_cores,
-            initargs=(max(1, (os.cpu_count() or 1) // workers),),
-        )
+        executor = process_pool(workers)
     try:
         futures = {
             executor.submit(_build_one, s, o, options): k

@@ -2,11 +2,9 @@
 
 :func:`evaluate_dataset` is the library entry point: no printing, no progress
 bar; it calls ``progress(done, total, result)`` after each object. With
-``workers > 1`` objects are spread over spawned processes (the dataset and
-the reconstructor are pickled once to each; each worker builds its own
-samples and gets its share of the cores for torch). Spawned, not forked: a
-child forked from a parent whose torch/OpenMP thread pool has run can hang
-for ever.
+``workers > 1`` objects are spread over a :func:`objectrec.workers.process_pool`
+(spawned, each worker with its share of the cores; the dataset and the
+reconstructor are pickled once to each; each worker builds its own samples).
 Results come back in dataset order whatever the number of workers, and are
 the same for any number of workers (every sampling is seeded).
 
@@ -21,15 +19,14 @@ from __future__ import annotations
 
 import logging
 import math
-import multiprocessing
-import os
 import time
 from collections.abc import Callable
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures import as_completed
 from dataclasses import dataclass, field, replace
 
 from assetio import ArticulatedObject, AssetError
 from objectrec.protocol import ReconstructionError, Reconstructor
+from objectrec.workers import process_pool
 
 from .datasets import Dataset
 from .matching import LabelError
@@ -132,14 +129,7 @@ _WORKER: dict[str, object] = {}
 """A pool worker's reconstructor and dataset, set once by :func:`_init_worker`."""
 
 
-def _init_worker(reconstructor: Reconstructor, dataset: Dataset, threads: int) -> None:
-    os.environ["OMP_NUM_THREADS"] = str(threads)
-    try:
-        import torch
-    except ImportError:
-        pass
-    else:
-        torch.set_num_threads(threads)
+def _init_worker(reconstructor: Reconstructor, dataset: Dataset) -> None:
     _WORKER.update(reconstructor=reconstructor, dataset=dataset)
 
 
@@ -184,11 +174,7 @@ def evaluate_dataset(
             if progress is not None:
                 progress(i + 1, total, results[i])
         return results  # type: ignore[return-value]
-    threads = max(1, (os.cpu_count() or 1) // workers)
-    with ProcessPoolExecutor(
-        max_workers=workers, mp_context=multiprocessing.get_context("spawn"),
-        initializer=_init_worker, initargs=(reconstructor, dataset, threads),
-    ) as pool:  # fmt: skip
+    with process_pool(workers, _init_worker, (reconstructor, dataset)) as pool:
         futures = {pool.submit(_run_in_worker, i, config, keep): i for i in range(total)}
         for done, future in enumerate(as_completed(futures), start=1):
             i = futures[future]

@@ -19,7 +19,9 @@ from safetensors.torch import load_file, save_file
 from .config import ModelConfig
 from .network import MonoArtNet, build_model
 
-__all__ = ["DEFAULT_CHECKPOINT", "CheckpointError", "load_checkpoint", "save_checkpoint"]
+__all__ = [
+    "DEFAULT_CHECKPOINT", "CheckpointError", "load_checkpoint", "load_weights", "save_checkpoint",
+]  # fmt: skip
 
 DEFAULT_CHECKPOINT = Path(__file__).resolve().parent.parent / "weights"
 """The trained checkpoint shipped with the package (``objectrec/weights``)."""
@@ -65,11 +67,25 @@ def load_checkpoint(folder: str | Path = DEFAULT_CHECKPOINT, device: str = "cpu"
     except (KeyError, TypeError, ValueError) as e:
         raise CheckpointError(f"{folder / 'config.json'}: bad model config ({e})") from e
     model = build_model(cfg)
-    weights = folder / "model.safetensors"
+    load_weights(model, folder)
+    return model.to(torch.device(device)).eval()
+
+
+def load_weights(model: MonoArtNet, folder: str | Path, *, partial: bool = False) -> list[str]:
+    """Load ``folder/model.safetensors`` into ``model``; return the names it lacked.
+
+    ``partial``: parameters the file lacks keep their values (a warm start
+    into a network with a branch the checkpoint was trained without); a
+    tensor of the file the network has no place for is an error either way.
+    """
+    weights = Path(folder) / "model.safetensors"
     if not weights.exists():
         raise CheckpointError(f"{weights}: no such file")
     try:
-        model.load_state_dict(load_file(str(weights), device="cpu"))
+        result = model.load_state_dict(load_file(str(weights), device="cpu"), strict=not partial)
     except RuntimeError as e:
         raise CheckpointError(f"{weights}: does not fit the config ({e})") from e
-    return model.to(torch.device(device)).eval()
+    if result.unexpected_keys:
+        unexpected = ", ".join(result.unexpected_keys)
+        raise CheckpointError(f"{weights}: weights the network has no place for: {unexpected}")
+    return list(result.missing_keys)

@@ -128,7 +128,8 @@ class LocalGeometry(nn.Module):
     def neighbours(points: torch.Tensor, k: int) -> torch.Tensor:
         """Indices (B, M, k) of each point's k nearest other points."""
         with torch.no_grad():
-            d = torch.cdist(points.float(), points.float())
+            p = points.float()
+            d = torch.cdist(p, p)
             k = min(k, points.shape[1] - 1)
             return d.topk(k + 1, dim=-1, largest=False).indices[..., 1:]
 

@@ -26,7 +26,12 @@ import torch
 from safetensors.torch import load_file, save_file
 from torch.utils.data import DataLoader, RandomSampler
 
-from objectrec.model.checkpoint import load_checkpoint, read_config, save_checkpoint
+from objectrec.model.checkpoint import (
+    load_checkpoint,
+    load_weights,
+    read_config,
+    save_checkpoint,
+)  # fmt: skip
 from objectrec.model.config import ModelConfig
 from objectrec.model.network import MonoArtNet, build_model
 
@@ -107,20 +112,6 @@ def _load_optimizer(path: Path, model: MonoArtNet, opt: torch.optim.Optimizer) -
             opt.state[p][field] = value.to(p.device)
 
 
-def _warm_start(model: MonoArtNet, folder: Path) -> None:
-    weights = folder / "model.safetensors"
-    if not weights.exists():
-        raise FileNotFoundError(f"{weights}: no such file (--init needs a checkpoint folder)")
-    try:
-        result = model.load_state_dict(load_file(str(weights)), strict=False)
-    except RuntimeError as e:
-        raise ValueError(f"{weights}: does not fit the network ({e})") from e
-    if result.unexpected_keys:
-        unexpected = ", ".join(result.unexpected_keys)
-        raise ValueError(f"{weights}: weights the network has no place for: {unexpected}")
-    log.info("warm start from %s (%d new tensors)", folder, len(result.missing_keys))
-
-
 class _FeaturesOnly:
     """What stage I's criterion needs when only the triplet loss is on."""
 
@@ -159,7 +150,8 @@ def train(
         torch.manual_seed(cfg.seed)
         model = build_model(model_cfg)
         if init is not None:
-            _warm_start(model, Path(init))
+            new = load_weights(model, init, partial=True)
+            log.info("warm start from %s (%d new tensors)", init, len(new))
     if cfg.threads > 0:
         torch.set_num_threads(cfg.threads)
     device = torch.device(cfg.device)

@@ -1,0 +1,45 @@
+"""Process pools for reconstruction work: spawned, each worker with its share of the cores.
+
+Spawned, not forked: a child forked from a parent whose torch/OpenMP thread
+pool has run can hang for ever. And torch otherwise starts one thread per
+core in every worker; oversubscribed cores make it several times slower.
+``objectrec eval --workers`` and ``scenekit.build_scenes`` both use
+:func:`process_pool`.
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import os
+from collections.abc import Callable
+from concurrent.futures import ProcessPoolExecutor
+
+__all__ = ["process_pool", "share_cores"]
+
+
+def share_cores(threads: int) -> None:
+    """Limit this process's torch (and OpenMP) to ``threads`` threads."""
+    os.environ["OMP_NUM_THREADS"] = str(threads)
+    try:
+        import torch
+    except ImportError:
+        return
+    torch.set_num_threads(threads)
+
+
+def _start(threads: int, initializer: Callable | None, initargs: tuple) -> None:
+    share_cores(threads)
+    if initializer is not None:
+        initializer(*initargs)
+
+
+def process_pool(
+    workers: int, initializer: Callable | None = None, initargs: tuple = ()
+) -> ProcessPoolExecutor:
+    """A spawned pool of ``workers`` processes, each given ``cpu_count // workers``
+    torch threads, then ``initializer(*initargs)``."""
+    threads = max(1, (os.cpu_count() or 1) // workers)
+    return ProcessPoolExecutor(
+        max_workers=workers, mp_context=multiprocessing.get_context("spawn"),
+        initializer=_start, initargs=(threads, initializer, initargs),
+    )  # fmt: skip
