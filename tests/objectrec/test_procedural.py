@@ -15,7 +15,7 @@ ALL = [(c, v) for c in procedural.CATEGORIES for v in procedural.variants(c)]
 
 DEEP_M = 0.002
 """A sample point more than this far (real metres) inside another part is a collision;
-the generators leave gaps of 2-6 mm, so touching surfaces stay below it."""
+the generators leave gaps of 3-18 mm, so touching surfaces stay below it."""
 
 _PROBES = np.vstack([np.zeros(3), np.eye(3), -np.eye(3)])
 
@@ -166,6 +166,28 @@ def test_hinged_doors_open_outwards():
         opened = link_meshes(obj, {joint.name: joint.limits[1]})[joint.child].centroid
         assert opened[1] < rest[1] - 0.05
 
+
+def test_neighbouring_drawer_fronts_keep_a_reveal_in_the_documented_range():
+    """Two stacked drawers of a chest are FRONT_GAP apart (real metres), so the
+    seam between them survives fusing when the reveal is wide."""
+    from objectrec.data.procedural.cabinetry import FRONT_GAP
+
+    gaps = []
+    for seed in range(6):
+        obj = procedural.generate("StorageFurniture", seed, "drawer_chest")
+        meshes = link_meshes(obj)
+        drawers = sorted(
+            (link.name for link in obj.links if link.label == "drawer"),
+            key=lambda name: meshes[name].bounds[1][2],
+        )
+        a, b = meshes[drawers[0]], meshes[drawers[1]]
+        if a.bounds[0][0] > b.bounds[1][0] or b.bounds[0][0] > a.bounds[1][0]:
+            continue  # side by side in two columns: not stacked
+        gaps.append((b.bounds[0][2] - a.bounds[1][2]) * obj.metadata["scale_m"])
+    assert gaps, "no chest with stacked drawers among the seeds"
+    lo, hi = FRONT_GAP
+    assert all(lo - 1e-6 <= g <= hi + 1e-6 for g in gaps), gaps
+    assert max(gaps) - min(gaps) > 0.002, gaps  # the reveal varies between objects
 
 def test_some_categories_have_kinematic_depth_two():
     deep = {c for c, v in ALL if procedural.generate(c, 0, v).depth() >= 2}

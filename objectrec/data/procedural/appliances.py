@@ -52,7 +52,7 @@ SAFE_VARIANTS = ("dial", "keypad", "dial_drawer", "wheel")
 
 def _style(rng, thickness, handle_len, bevel=0.006, door=(80, 120), handle="bar") -> FrontStyle:
     return FrontStyle(
-        gap=float(rng.uniform(0.003, 0.006)),
+        gap=float(rng.uniform(0.003, 0.012)),  # see cabinetry.FRONT_GAP
         thickness=float(thickness),
         bevel=bevel,
         handle=handle,
