@@ -189,6 +189,7 @@ def test_neighbouring_drawer_fronts_keep_a_reveal_in_the_documented_range():
     assert all(lo - 1e-6 <= g <= hi + 1e-6 for g in gaps), gaps
     assert max(gaps) - min(gaps) > 0.002, gaps  # the reveal varies between objects
 
+
 def test_some_categories_have_kinematic_depth_two():
     deep = {c for c, v in ALL if procedural.generate(c, 0, v).depth() >= 2}
     assert {"Door", "Safe", "Lamp", "Suitcase"} <= deep
