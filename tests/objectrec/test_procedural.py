@@ -168,12 +168,12 @@ def test_hinged_doors_open_outwards():
 
 
 def test_neighbouring_drawer_fronts_keep_a_reveal_in_the_documented_range():
-    """Two stacked drawers of a chest are FRONT_GAP apart (real metres), so the
-    seam between them survives fusing when the reveal is wide."""
+    """Two stacked drawers of a chest are FRONT_GAP of the longest side apart
+    (3-30 mm), so the seam between them survives fusing when it is wide."""
     from objectrec.data.procedural.cabinetry import FRONT_GAP
 
     gaps = []
-    for seed in range(6):
+    for seed in range(8):
         obj = procedural.generate("StorageFurniture", seed, "drawer_chest")
         meshes = link_meshes(obj)
         drawers = sorted(
@@ -183,11 +183,14 @@ def test_neighbouring_drawer_fronts_keep_a_reveal_in_the_documented_range():
         a, b = meshes[drawers[0]], meshes[drawers[1]]
         if a.bounds[0][0] > b.bounds[1][0] or b.bounds[0][0] > a.bounds[1][0]:
             continue  # side by side in two columns: not stacked
-        gaps.append((b.bounds[0][2] - a.bounds[1][2]) * obj.metadata["scale_m"])
-    assert gaps, "no chest with stacked drawers among the seeds"
-    lo, hi = FRONT_GAP
-    assert all(lo - 1e-6 <= g <= hi + 1e-6 for g in gaps), gaps
-    assert max(gaps) - min(gaps) > 0.002, gaps  # the reveal varies between objects
+        gaps.append(b.bounds[0][2] - a.bounds[1][2])  # canonical: a fraction of the longest side
+        metres = gaps[-1] * obj.metadata["scale_m"]
+        clipped = np.isclose(metres, 0.003) or np.isclose(metres, 0.03)
+        assert 0.003 - 1e-9 <= metres <= 0.03 + 1e-9, (seed, metres)
+        # the canonical longest side includes handles and overhangs: a little longer
+        assert clipped or 0.9 * FRONT_GAP[0] <= gaps[-1] <= FRONT_GAP[1], (seed, gaps[-1])
+    assert len(gaps) >= 3, "too few chests with stacked drawers among the seeds"
+    assert max(gaps) - min(gaps) > 0.005, gaps  # the reveal varies between objects
 
 
 def test_some_categories_have_kinematic_depth_two():

@@ -6,7 +6,7 @@ import numpy as np
 
 from assetio import JointType
 
-from .cabinetry import FrontStyle, carcass, drawer, fill_cell, inner_drawer
+from .cabinetry import FrontStyle, carcass, drawer, fill_cell, front_gap, inner_drawer
 from .parts import (
     GLASS,
     PLASTIC,
@@ -50,9 +50,12 @@ MICROWAVE_VARIANTS = ("button_panel", "dial_panel", "flatbed", "drawer")
 SAFE_VARIANTS = ("dial", "keypad", "dial_drawer", "wheel")
 
 
-def _style(rng, thickness, handle_len, bevel=0.006, door=(80, 120), handle="bar") -> FrontStyle:
+def _style(
+    rng, size, thickness, handle_len, bevel=0.006, door=(80, 120), handle="bar"
+) -> FrontStyle:
+    """Fronts for an appliance whose longest side is ``size`` m (reveals: cabinetry.front_gap)."""
     return FrontStyle(
-        gap=float(rng.uniform(0.003, 0.012)),  # see cabinetry.FRONT_GAP
+        gap=front_gap(rng, size),
         thickness=float(thickness),
         bevel=bevel,
         handle=handle,
@@ -97,7 +100,13 @@ def refrigerator(rng: np.random.Generator, variant: str) -> Assembly:
     wide = variant in ("side_by_side", "french_door")
     width = rng.uniform(0.8, 0.95) if wide else rng.uniform(0.55, 0.75)
     depth, height = rng.uniform(0.6, 0.75), rng.uniform(1.5, 1.9)
-    style = _style(rng, rng.uniform(0.045, 0.07), rng.uniform(0.25, 0.6), handle="bar")
+    style = _style(
+        rng,
+        max(width, depth, height),
+        rng.uniform(0.045, 0.07),
+        rng.uniform(0.25, 0.6),
+        handle="bar",
+    )
     zb = 0.015
     hinge = str(rng.choice(["door_left", "door_right"]))
     cols, rows, kinds = [1.0], [[1.0]], [[hinge]]
@@ -174,7 +183,12 @@ def dishwasher(rng: np.random.Generator, variant: str) -> Assembly:
     asm.add("body", "body", [*body.meshes, plinth], density=SHEET)
     handle = str(rng.choice(["bar", "recess"]))
     style = _style(
-        rng, rng.uniform(0.04, 0.06), rng.uniform(0.25, 0.4), door=(80, 90), handle=handle
+        rng,
+        max(width, depth, height),
+        rng.uniform(0.04, 0.06),
+        rng.uniform(0.25, 0.4),
+        door=(80, 90),
+        handle=handle,
     )
     cell = body.cells[0][0]
     if variant == "double_drawer":
@@ -265,7 +279,7 @@ def oven(rng: np.random.Generator, variant: str) -> Assembly:
                     cylinder((x, y, height), (x, y, height + 0.012), rng.uniform(0.04, 0.07))
                 )
     asm.add("body", "body", meshes, density=SHEET)
-    style = _style(rng, rng.uniform(0.035, 0.05), 0.4, door=(80, 90))
+    style = _style(rng, max(width, depth, height), rng.uniform(0.035, 0.05), 0.4, door=(80, 90))
     cells = body.cells[0]
     doors = cells[1:] if variant in ("with_drawer", "range") else cells
     for k, cell in enumerate(doors):
@@ -297,7 +311,7 @@ def washing_machine(rng: np.random.Generator, variant: str) -> Assembly:
     asm = Assembly()
     asm.add("body", "body", [*body.meshes, *_feet(width, depth, 0.02)], density=SHEET)
     meshes = asm.parts["body"].meshes
-    style = _style(rng, 0.02, 0.1)
+    style = _style(rng, max(width, depth, height), 0.02, 0.1)
     flat = FrontStyle(0.0, 0.02, 0.0, "bar", 0.1, 0.0, 0.5)
     for c in range(2):
         meshes += fill_cell(asm, "body", f"panel_{c}", body.cells[c][0], "panel", flat, rng)
@@ -408,7 +422,7 @@ def microwave(rng: np.random.Generator, variant: str) -> Assembly:
     meshes += fill_cell(asm, "body", "panel", body.cells[1][0], "panel", flat, rng)
     asm.add("body", "body", meshes, density=SHEET)
     cavity = body.cells[0][0]
-    style = _style(rng, rng.uniform(0.02, 0.035), 0.18)
+    style = _style(rng, max(width, depth, height), rng.uniform(0.02, 0.035), 0.18)
     if variant == "drawer":
         fill_cell(asm, "body", "drawer", cavity, "drawer", style, rng)
     else:

@@ -145,17 +145,26 @@ class FrontStyle:
     drawer_frac: float  # of the drawer box depth
 
 
-FRONT_GAP = (0.003, 0.018)
-"""Range of the reveal between neighbouring fronts (m). Real furniture has
+FRONT_GAP = (0.004, 0.02)
+"""Range of the reveal between neighbouring fronts, as a fraction of the
+object's longest side (at least 3 mm, at most 30 mm). Real furniture has
 2-5 mm; PartNet-Mobility's cabinets, which the network is judged on, are
-modelled with 1.3-1.8 % of the object's size (13-18 mm on a 1 m cabinet), and
-a reveal narrower than a cell of the fused observation (1/96 of the longest
-side) vanishes from it. The range spans both."""
+modelled with 1.3-1.8 % of the object's size between two doors or drawers;
+and a reveal narrower than a cell of the fused observation (1/96 of the
+longest side, about 1 %) vanishes from it. The range spans both."""
 
 
-def random_style(rng: np.random.Generator, handles=("bar", "knob", "recess", "tab")) -> FrontStyle:
+def front_gap(rng: np.random.Generator, size: float) -> float:
+    """A reveal (m) for fronts on an object whose longest side is ``size`` m."""
+    return float(np.clip(size * rng.uniform(*FRONT_GAP), 0.003, 0.03))
+
+
+def random_style(
+    rng: np.random.Generator, size: float, handles=("bar", "knob", "recess", "tab")
+) -> FrontStyle:
+    """Fronts for an object whose longest side is ``size`` m."""
     return FrontStyle(
-        gap=float(rng.uniform(*FRONT_GAP)),
+        gap=front_gap(rng, size),
         thickness=float(rng.uniform(0.016, 0.024)),
         bevel=float(rng.choice([0.0, 0.002, 0.004])),
         handle=str(rng.choice(handles)),

@@ -128,7 +128,7 @@ def storage_furniture(rng: np.random.Generator, variant: str) -> Assembly:
     base_unit = variant in BASE_UNIT_VARIANTS and rng.random() < 0.4
     if base_unit:
         depth, height = rng.uniform(0.5, 0.65), rng.uniform(0.78, 0.95)
-    style = random_style(rng)
+    style = random_style(rng, max(width, depth, height))
     base, zb = _base(rng, width, depth)
     top, tt = ([], 0.0) if base_unit else _top(rng, width, depth, height)
     cols, rows, kinds = _storage_layout(rng, variant, width)
@@ -166,7 +166,7 @@ def table(rng: np.random.Generator, variant: str) -> Assembly:
     depth = rng.uniform(0.35, 0.5) if small else rng.uniform(0.5, 0.85)
     height = rng.uniform(0.5, 0.7) if small else rng.uniform(0.7, 0.77)
     tt, over = rng.uniform(0.02, 0.045), rng.uniform(0.0, 0.05)
-    style = random_style(rng, handles=("bar", "knob", "tab"))
+    style = random_style(rng, max(width, depth, height), handles=("bar", "knob", "tab"))
     leg = rng.uniform(0.035, 0.06)
     round_legs = rng.random() < 0.4
     zt = height - tt  # underside of the top
