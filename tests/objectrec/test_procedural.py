@@ -15,7 +15,7 @@ ALL = [(c, v) for c in procedural.CATEGORIES for v in procedural.variants(c)]
 
 DEEP_M = 0.002
 """A sample point more than this far (real metres) inside another part is a collision;
-the generators leave gaps of 3-18 mm, so touching surfaces stay below it."""
+the generators leave gaps of at least 3 mm, so touching surfaces stay below it."""
 
 _PROBES = np.vstack([np.zeros(3), np.eye(3), -np.eye(3)])
 
@@ -169,8 +169,10 @@ def test_hinged_doors_open_outwards():
 
 def test_neighbouring_drawer_fronts_keep_a_reveal_in_the_documented_range():
     """Two stacked drawers of a chest are FRONT_GAP of the longest side apart
-    (3-30 mm), so the seam between them survives fusing when it is wide."""
-    from objectrec.data.procedural.cabinetry import FRONT_GAP
+    (within FRONT_GAP_M), so the seam between them survives fusing when it is wide."""
+    from objectrec.data.procedural.cabinetry import FRONT_GAP, FRONT_GAP_M
+
+    lo, hi = FRONT_GAP_M
 
     gaps = []
     for seed in range(8):
@@ -185,8 +187,8 @@ def test_neighbouring_drawer_fronts_keep_a_reveal_in_the_documented_range():
             continue  # side by side in two columns: not stacked
         gaps.append(b.bounds[0][2] - a.bounds[1][2])  # canonical: a fraction of the longest side
         metres = gaps[-1] * obj.metadata["scale_m"]
-        clipped = np.isclose(metres, 0.003) or np.isclose(metres, 0.03)
-        assert 0.003 - 1e-9 <= metres <= 0.03 + 1e-9, (seed, metres)
+        clipped = np.isclose(metres, lo) or np.isclose(metres, hi)
+        assert lo - 1e-9 <= metres <= hi + 1e-9, (seed, metres)
         # the canonical longest side includes handles and overhangs: a little longer
         assert clipped or 0.9 * FRONT_GAP[0] <= gaps[-1] <= FRONT_GAP[1], (seed, gaps[-1])
     assert len(gaps) >= 3, "too few chests with stacked drawers among the seeds"

@@ -147,16 +147,19 @@ class FrontStyle:
 
 FRONT_GAP = (0.004, 0.02)
 """Range of the reveal between neighbouring fronts, as a fraction of the
-object's longest side (at least 3 mm, at most 30 mm). Real furniture has
+object's longest side (within FRONT_GAP_M). Real furniture has
 2-5 mm; PartNet-Mobility's cabinets, which the network is judged on, are
 modelled with 1.3-1.8 % of the object's size between two doors or drawers;
 and a reveal narrower than a cell of the fused observation (1/96 of the
 longest side, about 1 %) vanishes from it. The range spans both."""
 
+FRONT_GAP_M = (0.003, 0.03)
+"""The reveal's bounds in metres, whatever the object's size."""
+
 
 def front_gap(rng: np.random.Generator, size: float) -> float:
     """A reveal (m) for fronts on an object whose longest side is ``size`` m."""
-    return float(np.clip(size * rng.uniform(*FRONT_GAP), 0.003, 0.03))
+    return float(np.clip(size * rng.uniform(*FRONT_GAP), *FRONT_GAP_M))
 
 
 def random_style(
