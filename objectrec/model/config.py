@@ -39,6 +39,12 @@ class ModelConfig:
     (the paper has no such branch)."""
     local_width: int = 32
     """Channels of the local point branch."""
+    position_bands: int = 0
+    """Octaves of the Fourier encoding of each point's position added to H
+    (sin and cos of 2^k π x, k < position_bands, per coordinate; projected,
+    zero-initialised): sharp positional detail, so that a mask can end at a
+    seam or separate two neighbouring buttons that share a tri-plane cell.
+    0: off (the paper has no such term)."""
     contrast_layers: int = 2
     """Self-attention layers of the Part Contrast Transformer."""
     contrast_heads: int = 2
@@ -70,6 +76,8 @@ class ModelConfig:
     def __post_init__(self) -> None:
         if self.local_k < 0 or self.local_width <= 0:
             raise ValueError("ModelConfig: local_k must be >= 0 and local_width > 0")
+        if self.position_bands < 0:
+            raise ValueError(f"ModelConfig.position_bands: must be >= 0, got {self.position_bands}")
         for name in ("grid", "d1", "triplane", "triplane_width", "d2", "queries", "heads"):
             if getattr(self, name) <= 0:
                 raise ValueError(f"ModelConfig.{name}: must be > 0, got {getattr(self, name)}")

@@ -15,6 +15,9 @@ Shapes (B objects, M points, N_t tri-plane resolution):
   point's k nearest surface points (offsets and normals), max- and
   mean-pooled -> (B, M, w_l), projected and added to H; the projection starts
   at zero, so a checkpoint without the branch warm-starts one with it.
+- ``fourier_features`` (``position_bands > 0``, not in the paper): sin and
+  cos of 2^k π x of each coordinate (B, M, 6 · bands), projected to d2
+  (zero-initialised, like the local branch) and added to H.
 """
 
 from __future__ import annotations
@@ -27,7 +30,10 @@ from torch import nn
 
 from .config import ModelConfig
 
-__all__ = ["LocalGeometry", "PartAwareSemanticReasoner", "project_triplanes", "triquery"]
+__all__ = [
+    "LocalGeometry", "PartAwareSemanticReasoner", "fourier_features", "project_triplanes",
+    "triquery",
+]  # fmt: skip
 
 _PLANES = ((0, 1), (1, 2), (2, 0))
 """Coordinate pairs (u, v) of the XY, YZ and ZX planes."""
@@ -65,6 +71,13 @@ def project_triplanes(
         density = torch.log1p(wsum * (2048 / M))[:, None]
         planes.append(torch.cat([mean, density], dim=1).view(B, C + 1, res, res))
     return torch.stack(planes, dim=1)
+
+
+def fourier_features(points: torch.Tensor, bands: int) -> torch.Tensor:
+    """sin and cos of 2^k π x, k < bands, of points (B, M, 3) -> (B, M, 6 bands)."""
+    freqs = math.pi * 2.0 ** torch.arange(bands, device=points.device, dtype=points.dtype)
+    x = (points[..., None] * freqs).flatten(-2)
+    return torch.cat([x.sin(), x.cos()], dim=-1)
 
 
 def triquery(planes: torch.Tensor, points: torch.Tensor, extent: float) -> torch.Tensor:
@@ -167,6 +180,11 @@ class PartAwareSemanticReasoner(nn.Module):
         self.local = (
             LocalGeometry(cfg.local_k, cfg.local_width, cfg.d2) if cfg.local_k > 0 else None
         )
+        self.bands = cfg.position_bands
+        self.fourier = nn.Linear(6 * self.bands, cfg.d2) if self.bands > 0 else None
+        if self.fourier is not None:
+            nn.init.zeros_(self.fourier.weight)
+            nn.init.zeros_(self.fourier.bias)
 
     def forward(
         self, points: torch.Tensor, normals: torch.Tensor, f_geo: torch.Tensor
@@ -184,4 +202,6 @@ class PartAwareSemanticReasoner(nn.Module):
         h = self.mlp(torch.cat(feats, dim=-1))
         if self.local is not None:
             h = h + self.local(points, normals)
+        if self.fourier is not None:
+            h = h + self.fourier(fourier_features(points, self.bands))
         return h

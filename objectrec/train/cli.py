@@ -3,8 +3,8 @@
     objectrec train --data .scratch/data/train --out runs/monoart \\
         [--steps 150,50,1000,100] [--lr 5e-4] [--batch-size 4] [--points 2048] \\
         [--queries 24] [--decoder-layers 3] [--triplane 24] [--d2 128] \\
-        [--no-triplet] [--match-score 1.0] [--local-k 16] [--init CHECKPOINT] \\
-        [--device cpu|cuda] [--threads N] [--amp] [--resume] [-v]
+        [--no-triplet] [--match-score 1.0] [--local-k 16] [--position-bands 8] \\
+        [--init CHECKPOINT] [--device cpu|cuda] [--threads N] [--amp] [--resume] [-v]
 
 Runs the four stages in order (``--steps`` gives each stage's step count),
 shows a progress bar with the ETA, writes ``OUT/log.csv``, checkpoints to
@@ -56,8 +56,14 @@ def _parser() -> argparse.ArgumentParser:
         help="k of the local point branch (0: off; default: ModelConfig's, or --init's)",
     )  # fmt: skip
     p.add_argument(
+        "--position-bands", type=int, default=None,
+        help="octaves of the Fourier position term of H (0: off; default: ModelConfig's, or "
+        "--init's)",
+    )  # fmt: skip
+    p.add_argument(
         "--init", metavar="CHECKPOINT",
-        help="warm start: the network is the checkpoint's (plus --local-k), its weights loaded",
+        help="warm start: the network is the checkpoint's (plus --local-k, --position-bands), "
+        "its weights loaded",
     )  # fmt: skip
     p.add_argument("--resume", action="store_true", help="continue from OUT/last")
     p.add_argument("-v", "--verbose", action="store_true")
@@ -110,6 +116,8 @@ def main(argv: list[str] | None = None) -> int:
             )  # fmt: skip
         if args.local_k is not None:
             model_cfg = replace(model_cfg, local_k=args.local_k)
+        if args.position_bands is not None:
+            model_cfg = replace(model_cfg, position_bands=args.position_bands)
     except (ValueError, KeyError, OSError, CheckpointError) as e:
         sys.stderr.write(f"objectrec train: {e}\n")
         return 2

@@ -20,7 +20,7 @@ from objectrec.model import (
 )
 from objectrec.model.geometry import sample_latent, voxelize
 from objectrec.model.network import PROTOTYPES, load_prototypes
-from objectrec.model.reasoner import LocalGeometry, project_triplanes, triquery
+from objectrec.model.reasoner import LocalGeometry, fourier_features, project_triplanes, triquery
 
 TINY = ModelConfig(
     grid=16, encoder_width=8, triplane=8, triplane_width=16, d2=32, queries=6,
@@ -93,6 +93,35 @@ def test_local_branch_warm_starts_from_a_network_without_it():
     torch.testing.assert_close(
         local(p, n).masks[..., perm], local(p[:, perm], n[:, perm]).masks, atol=1e-4, rtol=1e-4
     )
+
+
+def test_fourier_features_separate_points_a_cell_apart():
+    """Two points 1/100 apart (a quarter of a tri-plane cell) get clearly different
+    codes at the finest octave, and the code is periodic at the coarsest."""
+    p = torch.tensor([[[0.10, 0.0, 0.0], [0.11, 0.0, 0.0], [0.10 - 2.0, 0.0, 0.0]]])
+    f = fourier_features(p, 8)
+    assert f.shape == (1, 3, 48)
+    assert (f[0, 0] - f[0, 1]).abs().max() > 0.5
+    torch.testing.assert_close(f[0, 0], f[0, 2], atol=1e-4, rtol=0)
+    assert torch.allclose(f[..., :24].square() + f[..., 24:].square(), torch.ones(1, 3, 24))
+
+
+def test_position_term_warm_starts_from_a_network_without_it():
+    """The Fourier term's projection starts at zero: same outputs as without it."""
+    from dataclasses import replace
+
+    torch.manual_seed(0)
+    plain = build_model(TINY).eval()
+    fourier = build_model(replace(TINY, position_bands=4)).eval()
+    result = fourier.load_state_dict(plain.state_dict(), strict=False)
+    assert sorted(result.missing_keys) == ["reasoner.fourier.bias", "reasoner.fourier.weight"]
+    p, n = _points(B=1)
+    torch.testing.assert_close(plain(p, n).masks, fourier(p, n).masks)
+    with torch.no_grad():
+        fourier.reasoner.fourier.weight.normal_()
+    assert not torch.allclose(plain(p, n).masks, fourier(p, n).masks)
+    with pytest.raises(ValueError, match="position_bands"):
+        replace(TINY, position_bands=-1)
 
 
 def test_latent_plugs_in():

@@ -290,7 +290,7 @@ def test_cli(shards, tmp_path):
     assert main(["--data", str(shards), "--out", str(out), "--steps", "1,2"]) == 2
 
 
-def test_cli_warm_start_adds_the_local_branch(shards, tmp_path):
+def test_cli_warm_start_adds_the_local_branch_and_the_position_term(shards, tmp_path):
     from objectrec.model import load_checkpoint
 
     first = tmp_path / "first"
@@ -299,11 +299,12 @@ def test_cli_warm_start_adds_the_local_branch(shards, tmp_path):
     assert main([*args, *tiny, "--out", str(first), "--steps", "0,0,1,0"]) == 0
     second = tmp_path / "second"
     code = main([*args, "--out", str(second), "--steps", "0,0,1,0", "--init",
-                 str(first / "final"), "--local-k", "4"])  # fmt: skip
+                 str(first / "final"), "--local-k", "4", "--position-bands", "3"])  # fmt: skip
     assert code == 0
     before = load_checkpoint(first / "final")
     after = load_checkpoint(second / "final")
     assert after.cfg.local_k == 4 and after.cfg.d2 == before.cfg.d2 == 32
+    assert after.cfg.position_bands == 3 and before.cfg.position_bands == 0
     from objectrec.model.checkpoint import read_config
 
     assert read_config(second / "final")["init"] == str(first / "final")
