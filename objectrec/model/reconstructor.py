@@ -5,7 +5,7 @@
     frame = canonical_frame(mesh)                 # centre + scale, exact inverse
     sample = sample_surface(mesh, M, seed)        # points, normals, face ids
     pred = predict(model, frame.forward(points))  # one forward pass
-    parts = select_parts(pred, threshold)         # confidence >= 0.5, tree, point labels
+    parts = select_parts(pred, threshold)         # confident queries, tree, point labels
     face_labels = label_faces(mesh, points, labels)
     return assemble(mesh, frame, parts, face_labels)
 
@@ -30,13 +30,16 @@ from scipy.spatial import cKDTree
 from assetio import ArticulatedObject, Joint, JointType, Link
 from objectrec.protocol import ReconstructionError
 
-from .checkpoint import DEFAULT_CHECKPOINT, load_checkpoint
+from .checkpoint import DEFAULT_CHECKPOINT, CheckpointError, load_checkpoint, read_config
 from .network import MonoArtNet
 from .tree import build_tree
 
-__all__ = ["MonoArtReconstructor", "Prediction", "ReconstructorConfig"]
+__all__ = ["MonoArtReconstructor", "Prediction", "ReconstructorConfig", "checkpoint_confidence"]
 
 log = logging.getLogger(__name__)
+
+PAPER_CONFIDENCE = 0.5
+"""The paper's confidence threshold, for a checkpoint that records none."""
 
 CHECKPOINT_ENV = "OBJECTREC_CHECKPOINT"
 """Environment variable naming the checkpoint folder a default-built reconstructor loads."""
@@ -51,8 +54,10 @@ class ReconstructorConfig:
 
     points: int | None = None
     """M surface points sampled (None: the checkpoint's ``ModelConfig.points``)."""
-    confidence: float = 0.5
-    """Queries with a confidence below this are discarded (paper: 0.5)."""
+    confidence: float | None = None
+    """Queries with a confidence below this are discarded. None: the threshold
+    recorded with the checkpoint (``config.json``'s ``reconstructor.confidence``,
+    chosen on the procedural val split), else 0.5 (the paper's)."""
     min_points: int = 8
     """A kept part with fewer points than this gives them back to the base."""
     seed: int = 0
@@ -192,13 +197,14 @@ def select_parts(
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(kept query ids (K,), parent (K,) into them, point labels (M,) into them).
 
-    Queries with confidence >= threshold are kept; each point goes to the kept
-    query with the largest mask logit if that logit is positive, else to the
-    base (the tree's root). Parts with fewer than ``min_points`` points give
-    them back and the tree is rebuilt. With no kept query the base is the
-    most confident one.
+    Queries with confidence >= ``cfg.confidence`` (None: the paper's 0.5) are
+    kept; each point goes to the kept query with the largest mask logit if
+    that logit is positive, else to the base (the tree's root). Parts with
+    fewer than ``min_points`` points give them back and the tree is rebuilt.
+    With no kept query the base is the most confident one.
     """
-    kept = np.flatnonzero(pred.confidence >= cfg.confidence)
+    threshold = PAPER_CONFIDENCE if cfg.confidence is None else cfg.confidence
+    kept = np.flatnonzero(pred.confidence >= threshold)
     if len(kept) == 0:
         kept = np.array([int(np.argmax(pred.confidence))])
     while True:
@@ -293,6 +299,21 @@ def assemble(
     )
 
 
+def checkpoint_confidence(folder: str | Path) -> float:
+    """The confidence threshold recorded in ``folder/config.json`` (the paper's 0.5 if none).
+
+    The confidence head is trained towards the IoU of its query's mask
+    (quality focal loss), not towards the probability that the query is a
+    part, so the threshold that keeps the right parts belongs to the network
+    and is chosen on held-out data when it is trained.
+    """
+    path = Path(folder) / "config.json"
+    value = read_config(folder).get("reconstructor", {}).get("confidence", PAPER_CONFIDENCE)
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not 0 <= value <= 1:
+        raise CheckpointError(f"{path}: reconstructor.confidence must be in [0, 1], got {value!r}")
+    return float(value)
+
+
 class MonoArtReconstructor:
     """The trained network as a :class:`~objectrec.Reconstructor`.
 
@@ -326,6 +347,9 @@ class MonoArtReconstructor:
             torch.set_num_threads(self.config.threads)
         checkpoint = checkpoint or os.environ.get(CHECKPOINT_ENV) or DEFAULT_CHECKPOINT
         self.model = load_checkpoint(checkpoint, device=device)
+        if self.config.confidence is None:
+            threshold = checkpoint_confidence(checkpoint)
+            self.config = dataclasses.replace(self.config, confidence=threshold)
 
     def reconstruct(
         self, mesh: trimesh.Trimesh, *, category: str | None = None

@@ -109,6 +109,33 @@ def test_settings_override_the_config(random_net):
         MonoArtReconstructor(random_net, thresh=0.3)
 
 
+def test_the_threshold_comes_with_the_checkpoint(random_net, cabinet, tmp_path):
+    """No threshold given: the checkpoint's recorded one, else the paper's 0.5;
+    a threshold given wins; a bad recorded one is a CheckpointError naming the file."""
+    from objectrec.model import CheckpointError, load_checkpoint
+
+    assert MonoArtReconstructor(random_net).config.confidence == 0.5
+    model = load_checkpoint(random_net)
+    with torch.no_grad():
+        model.regressor.confidence[-1].bias.fill_(-0.5)  # every query between 0.2 and 0.5
+    recorded = save_checkpoint(tmp_path / "ck", model, {"reconstructor": {"confidence": 0.2}})
+    r = MonoArtReconstructor(recorded)
+    assert r.config.confidence == 0.2
+    assert len(r.reconstruct(cabinet[1].mesh).links) > 1
+    strict = MonoArtReconstructor(recorded, confidence=0.5)
+    assert strict.config.confidence == 0.5
+    assert len(strict.reconstruct(cabinet[1].mesh).links) == 1
+    bad = save_checkpoint(tmp_path / "bad", model, {"reconstructor": {"confidence": "high"}})
+    with pytest.raises(CheckpointError, match=r"bad/config\.json: reconstructor\.confidence"):
+        MonoArtReconstructor(bad)
+
+
+def test_the_shipped_checkpoint_records_its_threshold():
+    from objectrec.model.reconstructor import checkpoint_confidence
+
+    assert 0 < checkpoint_confidence(DEFAULT_CHECKPOINT) <= 0.5
+
+
 @pytest.mark.parametrize(
     "mesh, message",
     [
