@@ -6,10 +6,11 @@ Per object under ``/World/Objects``, three checks:
 2. ``physics``: the UsdPhysics parser finds its articulation (for objects
    with joints) and every one of its joints connects two of its bodies;
 3. ``newton``: the stage loads in Newton and is simulated for ``seconds``
-   with each articulated object's first movable joint driven toward a target
-   inside its limits (gains critically damped from the moving part's mass):
-   poses stay finite, the driven joint gets at least halfway to its target,
-   and every body welded to the world (fixed-base roots) stays within 1 cm.
+   with each articulated object's movable joint of the largest travel (the
+   first by path among equals) driven toward a target inside its limits
+   (gains critically damped from the moving part's mass): poses stay
+   finite, the driven joint gets at least halfway to its target, and every
+   body welded to the world (fixed-base roots) stays within 1 cm.
 
 The verdict per object is ``pass`` only when all three pass.
 """
@@ -124,7 +125,9 @@ def validate_stage(path: str | os.PathLike, seconds: float = 1.0) -> list[Object
             if not str(d.body0)
         ]
         if movable:
-            p = sorted(movable)[0]
+            # the joint that moves its part furthest (a door before its knob):
+            # a travel of millimetres is within the solver's slop
+            p = max(sorted(movable), key=lambda q: _travel(*movable[q]))
             kind, desc = movable[p]
             angular = kind == UsdPhysics.ObjectType.RevoluteJoint
             lo, hi = desc.limit.lower, desc.limit.upper
@@ -136,6 +139,18 @@ def validate_stage(path: str | os.PathLike, seconds: float = 1.0) -> list[Object
 
     _simulate(path, verdicts, first_joint, anchored, seconds)
     return list(verdicts.values())
+
+
+def _travel(kind, desc) -> float:
+    """How far a joint moves its part over its range, in metres (an angle at
+    0.3 m from the axis, as the drive gains assume; no limits: a full turn)."""
+    from pxr import UsdPhysics
+
+    lo, hi = desc.limit.lower, desc.limit.upper
+    limited = desc.limit.enabled and math.isfinite(lo) and math.isfinite(hi)
+    if kind == UsdPhysics.ObjectType.RevoluteJoint:
+        return 0.3 * (math.radians(hi - lo) if limited else 2 * math.pi)
+    return hi - lo if limited else math.inf
 
 
 def _moving_mass(stage, body: str) -> float:

@@ -138,13 +138,20 @@ class LocalGeometry(nn.Module):
         nn.init.zeros_(self.out.bias)
 
     @staticmethod
-    def neighbours(points: torch.Tensor, k: int) -> torch.Tensor:
-        """Indices (B, M, k) of each point's k nearest other points."""
+    def neighbours(points: torch.Tensor, k: int, chunk: int = 2048) -> torch.Tensor:
+        """Indices (B, M, k) of each point's k nearest other points.
+
+        Distances are taken ``chunk`` query points at a time, so memory grows
+        as chunk × M, not M² (16k points: 1 GB at once, 128 MB in chunks).
+        """
         with torch.no_grad():
             p = points.float()
-            d = torch.cdist(p, p)
             k = min(k, points.shape[1] - 1)
-            return d.topk(k + 1, dim=-1, largest=False).indices[..., 1:]
+            parts = [
+                torch.cdist(p[:, i : i + chunk], p).topk(k + 1, dim=-1, largest=False).indices
+                for i in range(0, p.shape[1], chunk)
+            ]
+            return torch.cat(parts, dim=1)[..., 1:]
 
     def forward(self, points: torch.Tensor, normals: torch.Tensor) -> torch.Tensor:
         B, M, _ = points.shape

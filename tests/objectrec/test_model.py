@@ -68,10 +68,11 @@ def test_points_are_a_set():
 
 def test_local_branch_neighbours():
     p, _ = _points(B=2, M=100)
-    idx = LocalGeometry.neighbours(p, 5)
     d = torch.cdist(p, p) + torch.eye(100) * 10
-    want = d.topk(5, largest=False).indices
-    assert torch.equal(idx.sort(-1).values, want.sort(-1).values)
+    want = d.topk(5, largest=False).indices.sort(-1).values
+    for chunk in (2048, 30):  # one block, and blocks of 30 (the last one short)
+        idx = LocalGeometry.neighbours(p, 5, chunk=chunk)
+        assert torch.equal(idx.sort(-1).values, want)
 
 
 def test_local_branch_warm_starts_from_a_network_without_it():

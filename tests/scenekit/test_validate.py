@@ -35,6 +35,29 @@ def test_every_object_passes_and_first_joints_move(stage):
     assert verdicts["door"].driven is None  # rigid: nothing to drive
 
 
+def test_the_joint_of_the_largest_travel_is_driven(stage, tmp_path):
+    """Doors turned into 1-degree flaps (5 mm at 0.3 m): a drawer (0.35 m of
+    slide, the first by path of the two) is driven instead, and reaches its target."""
+    from pxr import Usd, UsdPhysics
+
+    small = tmp_path / "small.usda"
+    s = Usd.Stage.Open(str(stage))
+    s.GetRootLayer().Export(str(small))
+    s = Usd.Stage.Open(str(small))
+    joints = s.GetPrimAtPath("/World/Objects/cab/joints").GetChildren()
+    hinges = [UsdPhysics.RevoluteJoint(p) for p in joints if p.IsA(UsdPhysics.RevoluteJoint)]
+    assert len(hinges) == 2
+    for hinge in hinges:
+        hinge.GetLowerLimitAttr().Set(0.0)
+        hinge.GetUpperLimitAttr().Set(1.0)
+    s.GetRootLayer().Save()
+    before = {v.id: v for v in validate_stage(stage)}["cab"].driven
+    after = {v.id: v for v in validate_stage(small)}["cab"]
+    assert before["joint"].endswith("door_left_hinge")
+    assert after.driven["joint"].endswith("drawer_0_slide"), after.driven
+    assert after.ok, (after.checks, after.notes)
+
+
 def test_a_broken_joint_fails_its_object_only(stage, tmp_path, capsys):
     from pxr import Sdf, Usd, UsdPhysics
 
