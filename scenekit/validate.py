@@ -26,6 +26,9 @@ __all__ = ["ObjectVerdict", "validate_stage"]
 
 _ROOT = "/World/Objects"
 
+_LEVER_M = 0.3
+"""Distance of a hinged part's mass from its axis, for drive gains and travel (m)."""
+
 
 @dataclass
 class ObjectVerdict:
@@ -125,32 +128,36 @@ def validate_stage(path: str | os.PathLike, seconds: float = 1.0) -> list[Object
             if not str(d.body0)
         ]
         if movable:
+            ranges = {q: _range(*d) for q, d in movable.items()}
             # the joint that moves its part furthest (a door before its knob):
             # a travel of millimetres is within the solver's slop
-            p = max(sorted(movable), key=lambda q: _travel(*movable[q]))
-            kind, desc = movable[p]
-            angular = kind == UsdPhysics.ObjectType.RevoluteJoint
-            lo, hi = desc.limit.lower, desc.limit.upper
-            limited = desc.limit.enabled and math.isfinite(lo) and math.isfinite(hi)
-            if angular and limited:
-                lo, hi = math.radians(lo), math.radians(hi)
-            target = _drive_target(lo if limited else None, hi if limited else None, angular)
-            first_joint[v.id] = (p, target, angular, _moving_mass(stage, str(desc.body1)))
+            p = max(sorted(movable), key=lambda q: _travel(*ranges[q]))
+            angular, lo, hi = ranges[p]
+            target = _drive_target(lo, hi, angular)
+            first_joint[v.id] = (p, target, angular, _moving_mass(stage, str(movable[p][1].body1)))
 
     _simulate(path, verdicts, first_joint, anchored, seconds)
     return list(verdicts.values())
 
 
-def _travel(kind, desc) -> float:
-    """How far a joint moves its part over its range, in metres (an angle at
-    0.3 m from the axis, as the drive gains assume; no limits: a full turn)."""
+def _range(kind, desc) -> tuple[bool, float | None, float | None]:
+    """(angular, lower, upper) of a parsed joint, in radians or metres; the
+    bounds are None where it has no finite limits."""
     from pxr import UsdPhysics
 
+    angular = kind == UsdPhysics.ObjectType.RevoluteJoint
     lo, hi = desc.limit.lower, desc.limit.upper
-    limited = desc.limit.enabled and math.isfinite(lo) and math.isfinite(hi)
-    if kind == UsdPhysics.ObjectType.RevoluteJoint:
-        return 0.3 * (math.radians(hi - lo) if limited else 2 * math.pi)
-    return hi - lo if limited else math.inf
+    if not (desc.limit.enabled and math.isfinite(lo) and math.isfinite(hi)):
+        return angular, None, None
+    return (angular, math.radians(lo), math.radians(hi)) if angular else (angular, lo, hi)
+
+
+def _travel(angular: bool, lower: float | None, upper: float | None) -> float:
+    """How far a joint moves its part over its range, in metres (an angle at
+    _LEVER_M from the axis, as the drive gains assume; no limits: a full turn)."""
+    if lower is None or upper is None:
+        return _LEVER_M * 2 * math.pi if angular else math.inf
+    return _LEVER_M * (upper - lower) if angular else upper - lower
 
 
 def _moving_mass(stage, body: str) -> float:
@@ -167,12 +174,12 @@ def _simulate(path, verdicts, first_joint, anchored, seconds) -> None:
     from assetio.sim import drive_newton
 
     targets = {p: t for p, t, _, _ in first_joint.values()}
-    # Critically damped at 2 Hz for the moving body's mass (taken 0.3 m from
-    # a hinge): stiff enough to move it within a second, never violent.
+    # Critically damped at 2 Hz for the moving body's mass (taken _LEVER_M
+    # from a hinge): stiff enough to move it within a second, never violent.
     omega = 2 * math.pi * 2.0
     gains = {}
     for p, _, angular, mass in first_joint.values():
-        inertia = mass * 0.3**2 if angular else mass
+        inertia = mass * _LEVER_M**2 if angular else mass
         ke = inertia * omega**2
         gains[p] = (ke, 2.0 * math.sqrt(ke * inertia))
     try:
