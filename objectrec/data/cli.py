@@ -54,6 +54,7 @@ def _parser() -> argparse.ArgumentParser:
 
     g = command("generate", "write a split of procedural objects as .npz shards")
     g.add_argument("--categories", nargs="+", help="category names (default: all)")
+    g.add_argument("--variants", nargs="+", help="only these structural variants (default: all)")
     g.add_argument("--count", type=int, required=True, help="number of objects")
     g.add_argument("--seed", type=int, default=0, help="offset into the split's seed range")
     g.add_argument("--split", choices=sorted(SPLITS), required=True)
@@ -130,6 +131,7 @@ def _generate(args) -> int:
             resolution=args.resolution, points=args.points, rotate=args.rotate, noise=args.noise
         ),
         catalogue=args.catalogue,
+        variants=tuple(args.variants) if args.variants else None,
     )
     with _progress_bar(f"{spec.split}: objects", sys.stderr.isatty()) as progress:
         paths = write_shards(spec, args.out, workers=args.workers, progress=progress)

@@ -10,6 +10,7 @@ Object ``i`` of a split is fully determined by the spec: its seed is
 ``SPLITS[split][0] + spec.seed + i``, its category ``categories[i % C]``, and
 its variant is drawn from the category's *training* variants for ``train`` and
 ``val``, while ``test`` cycles through *all* variants, held-out ones included.
+A spec with ``variants`` draws or cycles through only those.
 """
 
 from __future__ import annotations
@@ -72,6 +73,9 @@ class DatasetSpec:
         observation: how each object is fused and sampled.
         catalogue: module that makes the objects (``CATEGORIES``, ``variants``,
             ``training_variants``, ``generate``).
+        variants: only these structural variants (None: all); every category
+            must have at least one of them, among its training variants for
+            ``train`` and ``val``.
     """
 
     split: str
@@ -81,11 +85,16 @@ class DatasetSpec:
     shard_size: int = 64
     observation: ObservationConfig = field(default_factory=ObservationConfig)
     catalogue: str = DEFAULT_CATALOGUE
+    variants: tuple[str, ...] | None = None
 
     def __post_init__(self) -> None:
         if self.split not in SPLITS:
             raise ShardError(f"split {self.split!r}: must be one of {', '.join(SPLITS)}")
         object.__setattr__(self, "categories", tuple(self.categories))
+        if self.variants is not None:
+            object.__setattr__(self, "variants", tuple(self.variants))
+            if not self.variants:
+                raise ShardError("variants: give at least one, or None for all")
         if not self.categories:
             raise ShardError("categories: give at least one")
         if self.count < 1 or self.shard_size < 1 or self.seed < 0:
@@ -104,6 +113,10 @@ class DatasetSpec:
     def to_json(self) -> dict[str, Any]:
         out = dataclasses.asdict(self)
         out["categories"] = list(self.categories)
+        if self.variants is None:
+            del out["variants"]  # as before the field existed: old datasets compare equal
+        else:
+            out["variants"] = list(self.variants)
         out["format_version"] = FORMAT_VERSION
         return out
 
@@ -134,20 +147,35 @@ def plan(spec: DatasetSpec, catalogue: Any | None = None) -> list[ObjectSpec]:
     unknown = [c for c in spec.categories if c not in cat.CATEGORIES]
     if unknown:
         raise ShardError(f"unknown categories {unknown}; known: {', '.join(cat.CATEGORIES)}")
+    choices = {c: _choices(spec, cat, c) for c in spec.categories}
     start = SPLITS[spec.split][0] + spec.seed
     n = len(spec.categories)
     out = []
     for i in range(spec.count):
         category = spec.categories[i % n]
-        seed = start + i
+        seed, names = start + i, choices[category]
         if spec.split == "test":
-            choices = tuple(cat.variants(category))
-            variant = choices[(i // n) % len(choices)]
+            variant = names[(i // n) % len(names)]
         else:
-            choices = tuple(cat.training_variants(category))
-            variant = choices[int(np.random.default_rng(seed).integers(len(choices)))]
+            variant = names[int(np.random.default_rng(seed).integers(len(names)))]
         out.append(ObjectSpec(i, category, seed, variant))
     return out
+
+
+def _choices(spec: DatasetSpec, cat: Any, category: str) -> tuple[str, ...]:
+    """The variants of ``category`` that ``spec``'s split may plan."""
+    listed = cat.variants if spec.split == "test" else cat.training_variants
+    names = tuple(listed(category))
+    if spec.variants is None:
+        return names
+    picked = tuple(v for v in names if v in spec.variants)
+    if not picked:
+        which = "variants" if spec.split == "test" else "training variants"
+        raise ShardError(
+            f"{category}: none of the variants {', '.join(spec.variants)} is among its "
+            f"{which} ({', '.join(names)})"
+        )
+    return picked
 
 
 def make_record(

@@ -65,6 +65,24 @@ def test_train_never_holds_out_variants_and_test_has_them():
     assert [it.category for it in train[:4]] == ["Cabinet", "Laptop", "Door", "Cabinet"]
 
 
+def test_a_spec_with_variants_plans_only_those():
+    module = sys.modules[__name__]
+    only = lambda split, names, count=30: plan(  # noqa: E731
+        DatasetSpec(split, ("Cabinet",), count, catalogue=_CATALOGUE, variants=names), module
+    )
+    assert {it.variant for it in only("train", ("wide",))} == {"wide"}
+    assert [it.variant for it in only("test", ("tall", "held"), 4)] == ["tall", "held"] * 2
+    # no variant given: the plan is the one of a spec without the field
+    everything = DatasetSpec("train", ("Cabinet",), 30, catalogue=_CATALOGUE)
+    assert plan(everything, module) == only("train", None)
+    assert "variants" not in everything.to_json()
+    refused = r"Cabinet: none of the variants held is among its training"
+    with pytest.raises(ShardError, match=refused):
+        only("train", ("held",))  # training never plans a held-out variant
+    with pytest.raises(ShardError, match="variants: give at least one"):
+        only("train", ())
+
+
 def test_split_seed_ranges_are_disjoint_and_used():
     module = sys.modules[__name__]
     ranges = sorted(SPLITS.values())

@@ -1,13 +1,14 @@
 """Carcasses with a grid of openings, and the doors and drawers that fill them.
 
 Shared by StorageFurniture and Table (pedestals). A :class:`Cell` is one clear
-opening of a carcass; :func:`fill_cell` puts a door, a pair of doors, a drawer
-or shelves in it, as links of an :class:`~.parts.Assembly`.
+opening of a carcass; :func:`fill_cell` puts a door, a pair of doors, a flap
+(a door hinged at its bottom or top edge), a drawer or shelves in it, as links of
+an :class:`~.parts.Assembly`.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -182,7 +183,9 @@ def fill_cell(
 ) -> list:
     """Fill ``cell`` with ``kind``; returns fixed meshes to add to the carcass.
 
-    ``kind``: "drawer", "door_left", "door_right", "door_pair", "shelves",
+    ``kind``: "drawer", "door_left", "door_right", "door_pair", "flap_down"
+    (hinged at its bottom edge, opening forward and down to level),
+    "flap_up" (hinged at its top edge, lifting up to level), "shelves",
     "open", "panel" (a fixed front), or a door kind + "_inner_drawer" (the
     door hides a drawer).
     """
@@ -193,6 +196,11 @@ def fill_cell(
     fixed = []
     if kind == "drawer":
         drawer(asm, parent, name, cell, (fx0, fx1, fz0, fz1), y_back, style, cell.y_front)
+    elif kind in ("flap_down", "flap_up"):
+        hinge = "bottom" if kind == "flap_down" else "top"
+        _door(asm, parent, name, (fx0, fx1, fz0, fz1), y_back, hinge, style)
+        if cell.z1 - cell.z0 > 0.45:
+            fixed += _shelves(cell, rng, set_back=0.01)
     elif kind.startswith("door"):
         if kind.startswith("door_pair"):
             xm = (fx0 + fx1) / 2
@@ -255,12 +263,26 @@ def _front_with_handle(rect, y_back, style: FrontStyle, horizontal: bool, at=Non
 
 
 def _door(asm, parent, name, rect, y_back, hinge, style: FrontStyle) -> None:
+    """A leaf hinged at its ``hinge`` edge ("left", "right", "bottom", "top").
+
+    A flap (bottom or top hinge) carries a horizontal handle near its free edge
+    and opens to level at most, so that it never swings into the body or the top.
+    """
     x0, x1, z0, z1 = rect
     leaf = front_leaf(x0, x1, z0, z1, y_back, style.thickness, hinge)
-    inset = min(0.05, 0.2 * (x1 - x0))
-    hx = leaf.free_edge[0] + leaf.inward[0] * inset
-    hz = z0 + (z1 - z0) * (0.5 if z1 - z0 < 0.9 else 0.45)
-    meshes = _front_with_handle(rect, y_back, style, horizontal=False, at=(hx, hz))
+    side_hinged = hinge in ("left", "right")
+    if side_hinged:
+        inset = min(0.05, 0.2 * (x1 - x0))
+        hx = leaf.free_edge[0] + leaf.inward[0] * inset
+        hz = z0 + (z1 - z0) * (0.5 if z1 - z0 < 0.9 else 0.45)
+        upper = style.door_max
+    else:
+        inset = min(0.05, 0.2 * (z1 - z0))
+        hx, hz = (x0 + x1) / 2, leaf.free_edge[2] + leaf.inward[2] * inset
+        upper = min(style.door_max, np.pi / 2)
+        if style.handle == "tab" and hinge == "top":  # a tab pull sits on the top edge
+            style = replace(style, handle="bar")
+    meshes = _front_with_handle(rect, y_back, style, horizontal=not side_hinged, at=(hx, hz))
     asm.add(
         name,
         "door",
@@ -269,7 +291,7 @@ def _door(asm, parent, name, rect, y_back, hinge, style: FrontStyle) -> None:
         joint=JointType.REVOLUTE,
         pivot=leaf.pivot,
         axis=leaf.axis,
-        limits=(0.0, style.door_max),
+        limits=(0.0, upper),
         density=WOOD,
     )
 

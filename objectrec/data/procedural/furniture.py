@@ -16,6 +16,7 @@ STORAGE_VARIANTS = (
     "sideboard",
     "wardrobe",
     "hutch",
+    "mixed",
 )
 TABLE_VARIANTS = ("apron", "pedestal", "door_pedestal", "side_table")
 BASE_UNIT_VARIANTS = ("door_cabinet", "doors_over_drawers", "sideboard")
@@ -58,7 +59,7 @@ def _top(rng, width, depth, height) -> tuple[list, float]:
     return [rounded_box(lo, hi, 0.005)], t
 
 
-def _storage_layout(rng, variant: str, width: float):
+def _storage_layout(rng, variant: str, width: float, height: float):
     """Columns, rows and cell kinds of one StorageFurniture variant."""
     door = "door_pair" if width > 0.6 else str(rng.choice(["door_left", "door_right"]))
     if variant == "drawer_chest":
@@ -106,7 +107,44 @@ def _storage_layout(rng, variant: str, width: float):
     if variant == "hutch":
         low = rng.uniform(0.35, 0.5)
         return [1.0], [[low, 1 - low]], [[door, "shelves"]]
+    if variant == "mixed":
+        return _mixed_layout(rng, width, height)
     raise AssertionError(variant)
+
+
+def _mixed_layout(rng, width: float, height: float):
+    """Columns of unequal widths, each a stack of cells, each cell any front that fits.
+
+    The other variants fix which fronts go together; this one draws every cell
+    on its own (doors either side, pairs, flaps hinged at either edge, drawers,
+    open shelves), so that no layout is tied to a category.
+    """
+    ncol = int(rng.integers(1, min(3, max(1, int(width / 0.35))) + 1))
+    cols = rng.uniform(0.7, 1.3, ncol)
+    cols = list(cols / cols.sum())
+    rows, kinds = [], []
+    for c in range(ncol):
+        n = int(rng.integers(1, min(4, max(1, int(height / 0.2))) + 1))
+        fracs = rng.uniform(0.6, 1.4, n)
+        fracs = fracs / fracs.sum()
+        rows.append(list(fracs))
+        column = []
+        for f in fracs:
+            w, h = cols[c] * width, f * height
+            options = ["door_left", "door_right", "open"] if h > 0.25 else ["open"]
+            if h > 0.45:
+                options.append("shelves")
+            if w > 0.6 and h > 0.25:
+                options.append("door_pair")
+            if 0.12 < h < 0.6 and w < 1.0:
+                options += ["flap_down", "flap_up"]
+            if h < 0.45 and w < 1.0:
+                options += ["drawer", "drawer"]
+            column.append(str(rng.choice(options)))
+        kinds.append(column)
+    if all(k in ("open", "shelves") for column in kinds for k in column):  # nothing moves
+        kinds[0][0] = "drawer" if rows[0][0] * height < 0.45 else "door_left"
+    return cols, rows, kinds
 
 
 _STORAGE_SIZE = {  # width, depth, height ranges (m)
@@ -116,6 +154,7 @@ _STORAGE_SIZE = {  # width, depth, height ranges (m)
     "sideboard": ((1.1, 2.0), (0.38, 0.5), (0.65, 0.9)),
     "wardrobe": ((0.7, 1.6), (0.5, 0.65), (1.7, 2.2)),
     "hutch": ((0.6, 1.2), (0.3, 0.45), (1.4, 2.0)),
+    "mixed": ((0.4, 1.8), (0.35, 0.6), (0.4, 1.8)),
 }
 
 
@@ -131,7 +170,7 @@ def storage_furniture(rng: np.random.Generator, variant: str) -> Assembly:
     style = random_style(rng, max(width, depth, height))
     base, zb = _base(rng, width, depth)
     top, tt = ([], 0.0) if base_unit else _top(rng, width, depth, height)
-    cols, rows, kinds = _storage_layout(rng, variant, width)
+    cols, rows, kinds = _storage_layout(rng, variant, width, height)
     t = rng.uniform(0.016, 0.025)
     yf, yb = -depth / 2, depth / 2
     x0, x1 = -width / 2, width / 2
