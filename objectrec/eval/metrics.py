@@ -97,6 +97,8 @@ class PartScore:
     iou: float
     axis_err: float | None
     pivot_err: float | None
+    gt_label: str | None = None
+    """The semantic label of the true part's top link (None when it has none)."""
 
 
 @dataclass(frozen=True)
@@ -212,6 +214,7 @@ def evaluate_object(
                 iou=float(matching.iou[g, p]) if p is not None else 0.0,
                 axis_err=axis_err,
                 pivot_err=pivot_err,
+                gt_label=gt.links[gpart.links[0]].label,
             )
         )
 

@@ -76,8 +76,34 @@ def confusion(results: list[ObjectResult]) -> dict:
     }
 
 
+def by_label(results: list[ObjectResult]) -> dict:
+    """Per semantic label of the true parts: how many, how many found, their mean IoU.
+
+    ``recall`` is found / true; ``miou`` counts a missed part as 0, like the
+    object mIoU; ``type_acc_matched`` is over found parts. Parts without a
+    label are under "-".
+    """
+    groups: dict[str, list] = {}
+    for r in results:
+        if r.ok:
+            for part in r.metrics.parts:
+                groups.setdefault(part.gt_label or "-", []).append(part)
+    out = {}
+    for label in sorted(groups):
+        parts = groups[label]
+        found = [p for p in parts if p.pred_type != MISSED]
+        out[label] = {
+            "true": len(parts),
+            "found": len(found),
+            "recall": len(found) / len(parts),
+            "miou": float(np.mean([p.iou for p in parts])),
+            "type_acc_matched": _nanmean(float(p.pred_type == p.gt_type) for p in found),
+        }
+    return out
+
+
 def summarize(results: list[ObjectResult]) -> dict:
-    """Per-category and overall averages and the type confusion matrix."""
+    """Per-category and overall averages, the type confusion matrix and parts by label."""
     categories = sorted({r.category or "-" for r in results})
     seven = [r for r in results if r.category in PAPER_7]
     subsets = {"7 classes": _group(seven)} if seven and len(seven) < len(results) else {}
@@ -88,6 +114,7 @@ def summarize(results: list[ObjectResult]) -> dict:
             c: _group([r for r in results if (r.category or "-") == c]) for c in categories
         },
         "confusion": confusion(results),
+        "labels": by_label(results),
     }
 
 
@@ -141,6 +168,19 @@ def table_markdown(summary: dict, title: str = "") -> str:
     lines.append("|" + "---|" * (len(conf["columns"]) + 1))
     for name, counts in zip(conf["rows"], conf["matrix"], strict=True):
         lines.append(f"| {name} | " + " | ".join(str(c) for c in counts) + " |")
+    labels = summary.get("labels", {})
+    if labels:
+        lines += [
+            "",
+            "True parts by label (mIoU counts a missed part as 0; type acc. over found parts):",
+            "",
+            "| label | true | found | recall (%) | mIoU | type acc. (%) |",
+            "|---|---|---|---|---|---|",
+        ]
+        for name, r in labels.items():
+            cells = [name, str(r["true"]), str(r["found"]), _fmt(r["recall"], 100.0, 1)]
+            cells += [_fmt(r["miou"]), _fmt(r["type_acc_matched"], 100.0, 1)]
+            lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
 
 

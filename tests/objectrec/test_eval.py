@@ -544,6 +544,25 @@ def test_summary_averages_objects_and_adds_the_papers_seven_classes(cabinet_samp
     assert summary["confusion"]["matrix"][1] == [0, 0, 0, 0, 3]  # three hinges, all missed
 
 
+def test_parts_by_label_count_what_was_found(cabinet_sample):
+    from objectrec.eval.report import summarize, table_markdown
+
+    gt = cabinet_sample.gt  # the right door predicted missing, everything else exact
+    joints = tuple(j for j in gt.joints if j.child != "door_right")
+    links = tuple(lk for lk in gt.links if lk.name != "door_right")
+    pred = replace(gt, links=links, joints=joints)
+    exact = _score(pred, cabinet_sample)
+    assert {p.gt_part: p.gt_label for p in exact.parts}["door_left_hinge"] == "door"
+    result = evaluate_sample(RigidBaseline(), cabinet_sample, FAST)
+    labels = summarize([result])["labels"]
+    assert list(labels) == ["body", "door", "drawer"]
+    assert (labels["door"]["true"], labels["door"]["found"], labels["door"]["miou"]) == (2, 0, 0.0)
+    assert labels["body"]["recall"] == 1.0 and labels["body"]["type_acc_matched"] == 1.0
+    assert "| drawer | 2 | 0 | 0.0 | 0.000 | – |" in table_markdown(summarize([result]))
+    doors = [p for p in exact.parts if p.gt_label == "door"]
+    assert [p.pred_type for p in doors].count("missed") == 1
+
+
 def _open_box_with_panel() -> trimesh.Trimesh:
     """A 0.6 x 0.6 x 0.8 box open at the front (-Y), closed by a 0.56 x 0.7 panel."""
     body = trimesh.creation.box((0.6, 0.6, 0.8))
