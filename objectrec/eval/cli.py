@@ -102,6 +102,15 @@ def _options(pairs: list[str]) -> dict:
     return options
 
 
+def _held_out_variants():
+    """The procedural catalogue's held-out variants (None without the data package)."""
+    try:
+        from objectrec.data.procedural import HELD_OUT_VARIANTS
+    except ImportError:
+        return None
+    return HELD_OUT_VARIANTS
+
+
 def main(argv: list[str]) -> int:
     args = _parser().parse_args(argv)
     logging.basicConfig(
@@ -177,7 +186,11 @@ def main(argv: list[str]) -> int:
         "worst": worst,
     }
     summary = write_report(
-        args.out, results, meta=meta, title=f"{reconstructor.name} on {args.dataset}"
+        args.out,
+        results,
+        meta=meta,
+        title=f"{reconstructor.name} on {args.dataset}",
+        held_out=_held_out_variants(),
     )
     o = summary["overall"]
     sys.stdout.write(

@@ -11,7 +11,10 @@ error; no revolute/continuous part: no pivot error) and objects that failed;
 ``failed`` counts those. The overall row averages all objects, not the
 category rows; when the run holds objects of the paper's seven-category
 setting (:data:`PAPER_7`) and of others, a row for those seven alone is
-added, as in the paper's Table 1. s/object is the mean reconstruction time.
+added, as in the paper's Table 1; when ``held_out`` names variants and the run
+holds objects of those and of others (the procedural test split), rows for
+the seen and the held-out variants are added. s/object is the mean
+reconstruction time.
 """
 
 from __future__ import annotations
@@ -20,6 +23,7 @@ import csv
 import json
 import math
 from collections import Counter
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 import numpy as np
@@ -102,11 +106,24 @@ def by_label(results: list[ObjectResult]) -> dict:
     return out
 
 
-def summarize(results: list[ObjectResult]) -> dict:
-    """Per-category and overall averages, the type confusion matrix and parts by label."""
+def summarize(
+    results: list[ObjectResult], held_out: Mapping[str, Sequence[str]] | None = None
+) -> dict:
+    """Per-category and overall averages, the type confusion matrix and parts by label.
+
+    ``held_out``: per category, the variants training never saw (for the seen
+    and held-out rows).
+    """
     categories = sorted({r.category or "-" for r in results})
     seven = [r for r in results if r.category in PAPER_7]
     subsets = {"7 classes": _group(seven)} if seven and len(seven) < len(results) else {}
+    if held_out:
+        is_held = [r.variant in held_out.get(r.category or "", ()) for r in results]
+        held = [r for r, h in zip(results, is_held, strict=True) if h]
+        seen = [r for r, h in zip(results, is_held, strict=True) if not h and r.variant]
+        if held and seen:
+            subsets["seen variants"] = _group(seen)
+            subsets["held-out variants"] = _group(held)
     return {
         "overall": _group(results),
         "subsets": subsets,
@@ -200,6 +217,7 @@ def _object_record(r: ObjectResult) -> dict:
     record = {
         "name": r.name,
         "category": r.category,
+        "variant": r.variant,
         "ok": r.ok,
         "error": r.error,
         "seconds": r.seconds,
@@ -213,6 +231,7 @@ def _object_record(r: ObjectResult) -> dict:
 _CSV_FIELDS = (
     "name",
     "category",
+    "variant",
     "ok",
     "error",
     "seconds",
@@ -223,11 +242,21 @@ _CSV_FIELDS = (
 )
 
 
-def write_report(out: Path, results: list[ObjectResult], *, meta: dict, title: str = "") -> dict:
-    """Write every file of a run under ``out``; returns the summary."""
+def write_report(
+    out: Path,
+    results: list[ObjectResult],
+    *,
+    meta: dict,
+    title: str = "",
+    held_out: Mapping[str, Sequence[str]] | None = None,
+) -> dict:
+    """Write every file of a run under ``out``; returns the summary.
+
+    ``held_out`` as for :func:`summarize`.
+    """
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    summary = summarize(results)
+    summary = summarize(results, held_out)
     payload = {**meta, "summary": summary, "objects": [_object_record(r) for r in results]}
     (out / "metrics.json").write_text(json.dumps(_json_safe(payload), indent=2) + "\n")
     (out / "table.md").write_text(table_markdown(summary, title))

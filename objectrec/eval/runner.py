@@ -53,6 +53,8 @@ class ObjectResult:
         error: why it failed (the reconstructor or the scoring raised), or None.
         prediction, truth: the predicted and true objects in the observation's
             frame, kept only when asked (``keep=True``, ``keep_worst``), else None.
+        variant: the true object's structural variant (its ``metadata``), None
+            when it has none (PartNet-Mobility, examples) or did not load.
     """
 
     name: str
@@ -63,6 +65,7 @@ class ObjectResult:
     error: str | None = None
     prediction: ArticulatedObject | None = field(default=None, repr=False, compare=False)
     truth: ArticulatedObject | None = field(default=None, repr=False, compare=False)
+    variant: str | None = None
 
     @property
     def ok(self) -> bool:
@@ -90,13 +93,21 @@ def evaluate_sample(
     ``keep``: a scored result also carries the prediction and the truth.
     """
     config = config or EvalConfig()
+    variant = sample.gt.metadata.get("variant")
+    variant = str(variant) if variant is not None else None
     t0 = time.perf_counter()
     try:
         pred = reconstruct_sample(reconstructor, sample)
     except (ReconstructionError, AssetError) as e:
         log.warning("%s: %s failed: %s", sample.name, reconstructor.name, e)
         return ObjectResult(
-            sample.name, sample.category, time.perf_counter() - t0, 0.0, None, str(e)
+            sample.name,
+            sample.category,
+            time.perf_counter() - t0,
+            0.0,
+            None,
+            str(e),
+            variant=variant,
         )
     seconds = time.perf_counter() - t0
     t1 = time.perf_counter()
@@ -105,11 +116,23 @@ def evaluate_sample(
     except (LabelError, AssetError) as e:
         log.warning("%s: cannot score the prediction: %s", sample.name, e)
         return ObjectResult(
-            sample.name, sample.category, seconds, time.perf_counter() - t1, None, str(e)
+            sample.name,
+            sample.category,
+            seconds,
+            time.perf_counter() - t1,
+            None,
+            str(e),
+            variant=variant,
         )
     kept = {"prediction": pred, "truth": sample.gt} if keep else {}
     return ObjectResult(
-        sample.name, sample.category, seconds, time.perf_counter() - t1, metrics, **kept
+        sample.name,
+        sample.category,
+        seconds,
+        time.perf_counter() - t1,
+        metrics,
+        variant=variant,
+        **kept,
     )
 
 

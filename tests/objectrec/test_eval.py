@@ -351,8 +351,12 @@ def test_cli_on_a_tiny_procedural_split(tmp_path):
         out = tmp_path / name
         argv = ["-r", name, "-d", "procedural:test", "--per-category", "1", "--limit", "2"]
         assert main([*argv, "-o", str(out), *_QUICK]) == 0
-        overall[name] = json.loads((out / "metrics.json").read_text())["summary"]["overall"]
+        run = json.loads((out / "metrics.json").read_text())
+        overall[name] = run["summary"]["overall"]
     _check_oracle_beats_rigid(overall["oracle"], overall["rigid"], objects=2)
+    # each object carries its variant, the one its name gives
+    assert [o["variant"] for o in run["objects"]] == ["drawer_chest", "apron"]
+    assert run["objects"][0]["name"] == "StorageFurniture_drawer_chest_2000000"
 
 
 @pytest.mark.skipif(
@@ -542,6 +546,21 @@ def test_summary_averages_objects_and_adds_the_papers_seven_classes(cabinet_samp
     first = [line.split(" | ")[0] for line in table[: table.index("")]]
     assert first[2:] == ["| Laptop", "| StorageFurniture", "| *7 classes*", "| **Overall**"]
     assert summary["confusion"]["matrix"][1] == [0, 0, 0, 0, 3]  # three hinges, all missed
+
+
+def test_seen_and_held_out_variants_get_their_own_rows(cabinet_sample):
+    from objectrec.eval.report import summarize, table_markdown
+
+    result = evaluate_sample(RigidBaseline(), cabinet_sample, FAST)
+    assert result.variant is None  # a hand-built example has no variant
+    wide, tall = replace(result, variant="wide"), replace(result, variant="tall", name="b")
+    held_out = {"StorageFurniture": ("tall",)}
+    subsets = summarize([wide, tall], held_out)["subsets"]
+    assert subsets["seen variants"]["objects"] == subsets["held-out variants"]["objects"] == 1
+    assert "| *held-out variants* | 1 |" in table_markdown(summarize([wide, tall], held_out))
+    # rows only when the run holds both
+    assert "seen variants" not in summarize([wide], held_out)["subsets"]
+    assert "seen variants" not in summarize([wide, tall])["subsets"]
 
 
 def test_parts_by_label_count_what_was_found(cabinet_sample):
