@@ -26,7 +26,7 @@ import numpy as np
 
 from assetio import ArticulatedObject
 
-from . import appliances, containers, fixtures, furniture
+from . import appliances, containers, fixtures, furniture, handheld
 from .parts import Assembly, normalise
 
 __all__ = [
@@ -61,6 +61,10 @@ _REGISTRY: dict[str, tuple[_Generator, tuple[str, ...]]] = {
     "Kettle": (containers.kettle, containers.KETTLE_VARIANTS),
     "Suitcase": (containers.suitcase, containers.SUITCASE_VARIANTS),
     "KitchenPot": (containers.kitchen_pot, containers.POT_VARIANTS),
+    "Bottle": (handheld.bottle, handheld.BOTTLE_VARIANTS),
+    "Pen": (handheld.pen, handheld.PEN_VARIANTS),
+    "Scissors": (handheld.scissors, handheld.SCISSORS_VARIANTS),
+    "Switch": (handheld.switch, handheld.SWITCH_VARIANTS),
 }
 
 CATEGORIES: tuple[str, ...] = tuple(_REGISTRY)
@@ -97,6 +101,10 @@ HELD_OUT_VARIANTS: Mapping[str, tuple[str, ...]] = MappingProxyType(
         "Kettle": ("gooseneck",),
         "Suitcase": ("two_wheel",),
         "KitchenPot": ("dutch_oven",),
+        "Bottle": ("flip_cap",),
+        "Pen": ("capped_click",),
+        "Scissors": ("safety",),
+        "Switch": ("double_rocker",),
     }
 )
 """Per category, the variants kept out of the training split.
