@@ -28,7 +28,7 @@ def main() -> None:
     parser.add_argument("--count", type=int, default=20, help="objects per row")
     parser.add_argument("--workers", type=int, default=2, help="processes for the shard row")
     parser.add_argument(
-        "--categories", nargs="+", default=["all"], help="category names (default: all 20)"
+        "--categories", nargs="+", default=["all"], help="category names (default: all)"
     )
     args = parser.parse_args()
     categories = procedural.CATEGORIES if args.categories == ["all"] else tuple(args.categories)
