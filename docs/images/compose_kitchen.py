@@ -15,7 +15,7 @@ from pathlib import Path
 
 from PIL import Image
 
-OBJECTS = ("fridge", "microwave", "dishwasher", "laptop", "oven")
+OBJECTS = ("fridge", "microwave", "dishwasher", "laptop", "oven", "cabinet")
 STATES = (0, 3, 5)
 PANELS = 6
 HEADER = 20  # the title strip of a preview
