@@ -106,7 +106,7 @@ def validate_stage(path: str | os.PathLike, seconds: float = 1.0) -> list[Object
     ):
         for p, desc in zip(*parsed.get(kind, ([], [])), strict=True):
             joints[str(p)] = (kind, desc)
-    first_joint: dict[str, tuple[str, float, bool, float]] = {}
+    drives: dict[str, tuple[str, float, bool, float]] = {}
     anchored: dict[str, list[str]] = {}  # object id -> bodies welded to the world
     for v in verdicts.values():
         prefix = f"{_ROOT}/{v.id}/"
@@ -134,9 +134,9 @@ def validate_stage(path: str | os.PathLike, seconds: float = 1.0) -> list[Object
             p = max(sorted(movable), key=lambda q: _travel(*ranges[q]))
             angular, lo, hi = ranges[p]
             target = _drive_target(lo, hi, angular)
-            first_joint[v.id] = (p, target, angular, _moving_mass(stage, str(movable[p][1].body1)))
+            drives[v.id] = (p, target, angular, _moving_mass(stage, str(movable[p][1].body1)))
 
-    _simulate(path, verdicts, first_joint, anchored, seconds)
+    _simulate(path, verdicts, drives, anchored, seconds)
     return list(verdicts.values())
 
 
@@ -170,15 +170,15 @@ def _moving_mass(stage, body: str) -> float:
     return float(mass) if mass and mass > 0 else 1.0
 
 
-def _simulate(path, verdicts, first_joint, anchored, seconds) -> None:
+def _simulate(path, verdicts, drives, anchored, seconds) -> None:
     from assetio.sim import drive_newton
 
-    targets = {p: t for p, t, _, _ in first_joint.values()}
+    targets = {p: t for p, t, _, _ in drives.values()}
     # Critically damped at 2 Hz for the moving body's mass (taken _LEVER_M
     # from a hinge): stiff enough to move it within a second, never violent.
     omega = 2 * math.pi * 2.0
     gains = {}
-    for p, _, angular, mass in first_joint.values():
+    for p, _, angular, mass in drives.values():
         inertia = mass * _LEVER_M**2 if angular else mass
         ke = inertia * omega**2
         gains[p] = (ke, 2.0 * math.sqrt(ke * inertia))
@@ -194,8 +194,8 @@ def _simulate(path, verdicts, first_joint, anchored, seconds) -> None:
         ok = result.finite
         if not result.finite:
             v.notes.append("newton: non-finite body poses")
-        if v.id in first_joint:
-            p, target, angular, _ = first_joint[v.id]
+        if v.id in drives:
+            p, target, angular, _ = drives[v.id]
             reached = result.q.get(p, 0.0)
             v.driven = {"joint": p, "target": target, "reached": reached}
             if not abs(reached - target) <= 0.5 * abs(target):

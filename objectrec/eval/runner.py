@@ -17,6 +17,7 @@ worse one arrives.
 
 from __future__ import annotations
 
+import functools
 import logging
 import math
 import time
@@ -94,46 +95,27 @@ def evaluate_sample(
     """
     config = config or EvalConfig()
     variant = sample.gt.metadata.get("variant")
-    variant = str(variant) if variant is not None else None
+    result = functools.partial(
+        ObjectResult,
+        sample.name,
+        sample.category,
+        variant=str(variant) if variant is not None else None,
+    )
     t0 = time.perf_counter()
     try:
         pred = reconstruct_sample(reconstructor, sample)
     except (ReconstructionError, AssetError) as e:
         log.warning("%s: %s failed: %s", sample.name, reconstructor.name, e)
-        return ObjectResult(
-            sample.name,
-            sample.category,
-            time.perf_counter() - t0,
-            0.0,
-            None,
-            str(e),
-            variant=variant,
-        )
+        return result(time.perf_counter() - t0, 0.0, None, str(e))
     seconds = time.perf_counter() - t0
     t1 = time.perf_counter()
     try:
         metrics = evaluate_object(pred, sample.gt, sample.points, sample.labels, config)
     except (LabelError, AssetError) as e:
         log.warning("%s: cannot score the prediction: %s", sample.name, e)
-        return ObjectResult(
-            sample.name,
-            sample.category,
-            seconds,
-            time.perf_counter() - t1,
-            None,
-            str(e),
-            variant=variant,
-        )
+        return result(seconds, time.perf_counter() - t1, None, str(e))
     kept = {"prediction": pred, "truth": sample.gt} if keep else {}
-    return ObjectResult(
-        sample.name,
-        sample.category,
-        seconds,
-        time.perf_counter() - t1,
-        metrics,
-        variant=variant,
-        **kept,
-    )
+    return result(seconds, time.perf_counter() - t1, metrics, **kept)
 
 
 def _run_one(

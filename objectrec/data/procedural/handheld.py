@@ -53,11 +53,9 @@ def _cup(r_in: float, r_out: float, closed: float, inner: float, open_end: float
     """A cup about ``axis`` from ``base``: its closed end's outer face at height
     ``closed``, inner face at ``inner``, its rim at ``open_end`` (heights along
     ``axis``; the rim may lie below or above the closed end)."""
-    if open_end < closed:  # opening towards -axis: the profile below, mirrored
-        profile = [(0, closed), (r_out, closed), (r_out, open_end), (r_in, open_end),
-                   (r_in, inner), (0, inner)]  # fmt: skip
-        profile = [(r, -h) for r, h in profile]  # counter-clockwise again once mirrored
-        return lathe(profile, base, -np.asarray(axis, dtype=float), sections=28)
+    axis = np.asarray(axis, dtype=float)
+    if open_end < closed:  # opening towards -axis: the same cup about -axis
+        closed, inner, open_end, axis = -closed, -inner, -open_end, -axis
     profile = [(0, closed), (r_out, closed), (r_out, open_end), (r_in, open_end),
                (r_in, inner), (0, inner)]  # fmt: skip
     return lathe(profile, base, axis, sections=28)
