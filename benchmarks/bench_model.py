@@ -46,7 +46,7 @@ def _run_case(case: str, checkpoint: str | None, points: int, threads: int, reps
     m = points // 2 if "M/2" in case else points
     rec = MonoArtReconstructor(checkpoint, ReconstructorConfig(points=m, amp=amp))
     frame = canonical_frame(mesh)
-    p, n, _ = sample_surface(mesh, m, 0)
+    p, n, _ = sample_surface(mesh, m, 0, rec.model.cfg.crease_share)
     p = frame.forward(p)
     if case.startswith("forward"):
 

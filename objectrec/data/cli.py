@@ -67,6 +67,10 @@ def _parser() -> argparse.ArgumentParser:
     g.add_argument("--shard-size", type=int, default=64, help="objects per shard")
     g.add_argument("--rotate", action="store_true", help="random turn about +Z per object")
     g.add_argument("--noise", type=float, default=0.0, help="point noise std (canonical units)")
+    g.add_argument(
+        "--crease-share", type=float, default=0.0,
+        help="share of the points drawn at creases, not by area (default 0)",
+    )  # fmt: skip
     g.add_argument("--catalogue", default=DEFAULT_CATALOGUE, help=argparse.SUPPRESS)
 
     v = command("preview", "contact sheet PNG: objects at rest and fully open")
@@ -128,7 +132,11 @@ def _generate(args) -> int:
         seed=args.seed,
         shard_size=args.shard_size,
         observation=ObservationConfig(
-            resolution=args.resolution, points=args.points, rotate=args.rotate, noise=args.noise
+            resolution=args.resolution,
+            points=args.points,
+            rotate=args.rotate,
+            noise=args.noise,
+            crease_share=args.crease_share,
         ),
         catalogue=args.catalogue,
         variants=tuple(args.variants) if args.variants else None,

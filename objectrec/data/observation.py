@@ -39,6 +39,8 @@ from scipy.spatial import cKDTree
 from assetio import ArticulatedObject, Inertial, link_meshes, scale_object
 from assetio.transforms import axis_angle, make_transform
 
+from ..sampling import sample_surface
+
 __all__ = [
     "Observation",
     "ObservationConfig",
@@ -94,8 +96,13 @@ class ObservationConfig:
     decimate: int | None = None
     samples_per_cell: float = 4.0
     carve: str = "rays"
+    crease_share: float = 0.0
 
     def __post_init__(self) -> None:
+        if not 0.0 <= self.crease_share < 1.0:
+            raise ValueError(
+                f"ObservationConfig.crease_share: must be in [0, 1), got {self.crease_share}"
+            )
         if self.carve not in ("rays", "flood"):
             raise ValueError(f"ObservationConfig.carve: 'rays' or 'flood', got {self.carve!r}")
         if self.resolution < 8:
@@ -379,7 +386,7 @@ def observe(
     if cfg.decimate is not None and len(mesh.faces) > cfg.decimate:
         mesh = _decimate(mesh, cfg.decimate)
 
-    points, faces = trimesh.sample.sample_surface(mesh, cfg.points, seed=rng)
+    points, faces = sample_surface(mesh, cfg.points, rng, cfg.crease_share)
     labels = _nearest_part(points, samples, dict(zip(links, meshes, strict=True)))
     face_labels = samples.nearest_link(mesh.triangles_center)
 

@@ -40,6 +40,7 @@ __all__ = [
     "make_record",
     "plan",
     "read_shard",
+    "read_spec",
     "shard_paths",
     "write_shards",
 ]
@@ -117,6 +118,8 @@ class DatasetSpec:
             del out["variants"]  # as before the field existed: old datasets compare equal
         else:
             out["variants"] = list(self.variants)
+        if self.observation.crease_share == 0.0:
+            del out["observation"]["crease_share"]  # likewise
         out["format_version"] = FORMAT_VERSION
         return out
 
@@ -254,13 +257,21 @@ def _atomic_write(path: Path, write: Callable[[Any], None]) -> None:
         tmp.unlink(missing_ok=True)
 
 
+def read_spec(root: str | Path) -> DatasetSpec:
+    """The :class:`DatasetSpec` of the dataset directory ``root`` (its ``dataset.json``)."""
+    path = Path(root) / "dataset.json"
+    try:
+        return DatasetSpec.from_json(json.loads(path.read_text()))
+    except FileNotFoundError as e:
+        raise ShardError(f"{path}: no such file (not a dataset directory)") from e
+    except (ValueError, TypeError, KeyError) as e:
+        raise ShardError(f"{path}: not a dataset description ({e})") from e
+
+
 def _check_or_write_spec(root: Path, spec: DatasetSpec) -> None:
     path = root / "dataset.json"
     if path.exists():
-        try:
-            existing = DatasetSpec.from_json(json.loads(path.read_text()))
-        except (ValueError, TypeError, KeyError) as e:
-            raise ShardError(f"{path}: not a dataset description ({e})") from e
+        existing = read_spec(root)
         if existing != spec:
             diff = [
                 f"{key} {getattr(existing, key)!r} (asked {getattr(spec, key)!r})"

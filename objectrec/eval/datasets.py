@@ -113,7 +113,10 @@ def make_sample(
         except ImportError as e:
             log.warning("fused observation unavailable (%s); using the plain surface", e)
         else:
-            config = ObservationConfig(**{**(observation or {}), "points": points})
+            # the points score the masks, so they are drawn by area whatever the
+            # shards were sampled with (the reconstructor samples its own)
+            settings = {**(observation or {}), "points": points, "crease_share": 0.0}
+            config = ObservationConfig(**settings)
             obs = fused_observe(obj, config, seed=seed)
             return EvalSample(
                 name=name,

@@ -72,12 +72,21 @@ class ModelConfig:
     """Joint types of the type head, in :data:`objectrec.data.targets.JOINT_TYPES` order."""
     points: int = 4096
     """M, surface points the reconstructor samples per object [100k]."""
+    crease_share: float = 0.0
+    """Share of the M points the reconstructor draws at creases rather than by
+    area (:func:`objectrec.sampling.sample_surface`): the share the training
+    data were sampled with (their ``ObservationConfig.crease_share``), which
+    ``objectrec train`` copies here. 0: by area alone (the paper's sampling)."""
 
     def __post_init__(self) -> None:
         if self.local_k < 0 or self.local_width <= 0:
             raise ValueError("ModelConfig: local_k must be >= 0 and local_width > 0")
         if self.position_bands < 0:
             raise ValueError(f"ModelConfig.position_bands: must be >= 0, got {self.position_bands}")
+        if not 0.0 <= self.crease_share < 1.0:
+            raise ValueError(
+                f"ModelConfig.crease_share: must be in [0, 1), got {self.crease_share}"
+            )
         for name in ("grid", "d1", "triplane", "triplane_width", "d2", "queries", "heads"):
             if getattr(self, name) <= 0:
                 raise ValueError(f"ModelConfig.{name}: must be > 0, got {getattr(self, name)}")

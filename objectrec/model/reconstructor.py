@@ -3,7 +3,7 @@
 ``reconstruct(mesh)`` reads as its steps::
 
     frame = canonical_frame(mesh)                 # centre + scale, exact inverse
-    sample = sample_surface(mesh, M, seed)        # points, normals, face ids
+    sample = sample_surface(mesh, M, seed, share)  # points, normals, face ids
     pred = predict(model, frame.forward(points))  # one forward pass
     parts = select_parts(pred, threshold)         # confident queries, tree, point labels
     face_labels = label_faces(mesh, points, labels)
@@ -28,6 +28,7 @@ import trimesh
 from scipy.spatial import cKDTree
 
 from assetio import ArticulatedObject, Joint, JointType, Link
+from objectrec import sampling
 from objectrec.protocol import ReconstructionError
 
 from .checkpoint import DEFAULT_CHECKPOINT, CheckpointError, load_checkpoint, read_config
@@ -132,19 +133,12 @@ def canonical_frame(mesh: trimesh.Trimesh) -> _Frame:
     return _Frame(centre=(lo + hi) / 2, scale=float((hi - lo).max()))
 
 
-def sample_surface(mesh: trimesh.Trimesh, count: int, seed: int):
-    """(points (M, 3), unit normals (M, 3), face index (M,)) sampled by area."""
-    areas = np.asarray(mesh.area_faces, dtype=np.float64)
-    rng = np.random.default_rng(seed)
-    face = rng.choice(len(areas), size=count, p=areas / areas.sum())
-    tri = np.asarray(mesh.triangles, dtype=np.float64)[face]
-    r1, r2 = np.sqrt(rng.random(count)), rng.random(count)
-    points = (
-        tri[:, 0] * (1 - r1)[:, None]
-        + tri[:, 1] * (r1 * (1 - r2))[:, None]
-        + tri[:, 2] * (r1 * r2)[:, None]
-    )
-    return points, np.asarray(mesh.face_normals, dtype=np.float64)[face], face
+def sample_surface(mesh: trimesh.Trimesh, count: int, seed: int, crease_share: float = 0.0):
+    """(points (M, 3), unit normals (M, 3), face index (M,)): by area, with
+    ``crease_share`` of them drawn at creases (:func:`objectrec.sampling.sample_surface`)."""
+    points, face = sampling.sample_surface(mesh, count, np.random.default_rng(seed), crease_share)
+    normals = np.asarray(mesh.face_normals, dtype=np.float64)[face]
+    return np.asarray(points, dtype=np.float64), normals, face
 
 
 @torch.no_grad()
@@ -357,7 +351,9 @@ class MonoArtReconstructor:
         _check_mesh(mesh)
         cfg = self.config
         frame = canonical_frame(mesh)
-        points, normals, _ = sample_surface(mesh, cfg.points or self.model.cfg.points, cfg.seed)
+        points, normals, _ = sample_surface(
+            mesh, cfg.points or self.model.cfg.points, cfg.seed, self.model.cfg.crease_share
+        )
         pred = predict(self.model, frame.forward(points), normals, cfg.amp)
         kept, parent, point_labels = select_parts(pred, cfg)
         face_labels = label_faces(mesh, points, point_labels)

@@ -18,8 +18,8 @@ import logging
 import math
 import random
 import time
-from collections.abc import Callable, Iterator
-from dataclasses import dataclass
+from collections.abc import Callable, Iterator, Sequence
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import torch
@@ -119,6 +119,21 @@ class _FeaturesOnly:
         self.point_features = h
 
 
+def _crease_share(roots: Sequence[str | Path]) -> float:
+    """The ``crease_share`` every dataset in ``roots`` was sampled with (they must agree).
+
+    The network is fed points drawn the way its training points were, so the
+    share goes into its :class:`ModelConfig` for the reconstructor.
+    """
+    from objectrec.data.shards import read_spec
+
+    shares = {str(root): read_spec(root).observation.crease_share for root in roots}
+    if len(set(shares.values())) > 1:
+        listed = ", ".join(f"{root} {share}" for root, share in shares.items())
+        raise ValueError(f"training data sampled with different crease shares: {listed}")
+    return next(iter(shares.values()))
+
+
 def train(
     cfg: TrainConfig,
     model_cfg: ModelConfig | None = None,
@@ -146,7 +161,7 @@ def train(
         start_stage, start_step = saved["state"]["stage"], saved["state"]["stage_step"]
         log.info("resuming %s at stage %d step %d", last, start_stage, start_step)
     else:
-        model_cfg = model_cfg or ModelConfig()
+        model_cfg = replace(model_cfg or ModelConfig(), crease_share=_crease_share(cfg.data))
         torch.manual_seed(cfg.seed)
         model = build_model(model_cfg)
         if init is not None:

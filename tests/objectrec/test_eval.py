@@ -402,6 +402,21 @@ def test_cli_draws_the_worst_cases(tmp_path):
         assert (seen[1, 0] != seen[1, 1]).mean() > 0.01  # so the open row differs
 
 
+def test_shards_sampled_at_creases_are_scored_on_points_drawn_by_area(tmp_path):
+    """Scoring points ignore the shards' crease share (the reconstructor samples its own)."""
+    from objectrec.data.observation import ObservationConfig
+    from objectrec.data.shards import DatasetSpec, write_shards
+
+    loaded = []
+    for share in (0.0, 0.5):
+        obs = ObservationConfig(resolution=24, points=64, crease_share=share)
+        root = tmp_path / f"share{share}"
+        write_shards(DatasetSpec("val", ("Laptop",), 1, observation=obs), root)
+        loaded.append(open_dataset(f"shards:{root}", points=400).load(0))
+    np.testing.assert_array_equal(loaded[0].points, loaded[1].points)
+    np.testing.assert_array_equal(loaded[0].labels, loaded[1].labels)
+
+
 @pytest.mark.parametrize("workers", [1, 2])
 def test_only_the_worst_results_keep_their_objects(workers):
     dataset = open_dataset("examples", fused=False, points=2000)

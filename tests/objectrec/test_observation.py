@@ -131,6 +131,29 @@ def test_noise_perturbs_the_points(cabinet):
     assert np.isclose(np.std(noisy.points - clean.points), 0.01, rtol=0.1)
 
 
+def test_crease_share_samples_small_parts_more_and_labels_them_alike():
+    """A crease share draws more points on buttons and handles, labelled like the rest."""
+    from objectrec.data import procedural
+
+    oven = procedural.generate("Microwave", seed=5)
+    small = [k for k, link in enumerate(oven.links) if link.label in ("button", "knob", "handle")]
+    assert small
+    counts = []
+    for share in (0.0, 0.5):
+        obs = observe(oven, ObservationConfig(points=3000, crease_share=share))
+        assert obs.points.shape == (3000, 3)
+        counts.append(int(np.isin(obs.labels, small).sum()))
+    assert counts[1] > 2 * counts[0]
+    rest = _rest_in_obs_frame(oven, obs)
+    names = [link.name for link in oven.links]
+    pts = obs.points[:600].astype(float)
+    dist = np.stack([trimesh.proximity.closest_point(m, pts)[1] for m in rest.values()], axis=1)
+    nearest = np.array([names.index(k) for k in rest])[dist.argmin(axis=1)]
+    assert (nearest == obs.labels[:600]).mean() >= 0.95
+    with pytest.raises(ValueError, match="crease_share"):
+        ObservationConfig(crease_share=1.0)
+
+
 def test_decimation_reduces_faces_and_keeps_labels(cabinet):
     pytest.importorskip("fast_simplification")
     obs = observe(cabinet, ObservationConfig(resolution=48, points=500, decimate=3000))

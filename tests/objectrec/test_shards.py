@@ -218,6 +218,21 @@ def test_cli_generate_writes_and_resumes(tmp_path, capsys):
     assert "3 objects in 2 shards, 64 points each" in report and "revolute 4" in report
 
 
+def test_cli_generate_with_a_crease_share_records_it(tmp_path):
+    from objectrec.data.shards import read_spec
+
+    out = tmp_path / "ds"
+    assert main(_generate_args(out, "--crease-share", "0.5")) == 0
+    spec = read_spec(out)
+    assert spec.observation.crease_share == 0.5
+    assert spec.to_json()["observation"]["crease_share"] == 0.5
+    # no share: dataset.json is written as before the field existed
+    assert "crease_share" not in _spec().to_json()["observation"]
+    with pytest.raises(ShardError, match=r"dataset\.json: no such file"):
+        read_spec(tmp_path)
+    assert main(_generate_args(tmp_path / "bad", "--crease-share", "1.5")) == 1
+
+
 def test_cli_reports_bad_input_with_an_exit_code(tmp_path, capsys):
     out = tmp_path / "ds"
     assert main(_generate_args(out, "--categories", "Sofa")) == 1

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import dataclasses
 import itertools
 
 import numpy as np
@@ -251,6 +252,26 @@ def test_two_step_training_smoke(shards, tmp_path):
     assert len(losses) == 2 and all(np.isfinite(losses))
     assert losses[1] < losses[0]
     assert (final / "config.json").exists() and (final / "model.safetensors").exists()
+
+
+def test_the_network_records_how_its_training_points_were_sampled(shards, tmp_path):
+    """The data's crease share goes into the checkpoint; datasets that disagree are refused."""
+    from objectrec.data.observation import ObservationConfig
+    from objectrec.data.shards import DatasetSpec, write_shards
+    from objectrec.model import load_checkpoint
+
+    creased = tmp_path / "creased"
+    obs = ObservationConfig(resolution=32, points=512, crease_share=0.5)
+    write_shards(DatasetSpec("train", ("Laptop",), 2, shard_size=2, observation=obs), creased)
+    stages = (StageConfig("III", 1, STAGE3, ALL_GROUPS, lr=1e-3, warmup=0),)
+    cfg = TrainConfig(
+        data=(str(creased),), out=str(tmp_path / "run"), stages=stages, batch_size=2,
+        points=256, checkpoint_every=100,
+    )  # fmt: skip
+    assert load_checkpoint(train(cfg, TINY)).cfg.crease_share == 0.5
+    mixed = dataclasses.replace(cfg, data=(str(shards), str(creased)))
+    with pytest.raises(ValueError, match=r"different crease shares: .* 0\.0, .*creased 0\.5"):
+        train(mixed, TINY)
 
 
 def test_stages_freeze_and_resume(shards, tmp_path):
