@@ -94,6 +94,21 @@ def test_deterministic(random_net, cabinet):
     )
 
 
+def test_a_network_trained_on_crease_samples_is_fed_them(cabinet, tmp_path):
+    """It samples with the checkpoint's crease share; the output is still a partition."""
+    from dataclasses import replace
+
+    from objectrec.sampling import sample_surface
+
+    _, obs = cabinet
+    torch.manual_seed(0)
+    ck = save_checkpoint(tmp_path / "creased", build_model(replace(TINY, crease_share=0.5)))
+    obj = MonoArtReconstructor(ck, confidence=0.0).reconstruct(obs.mesh)
+    want, _ = sample_surface(obs.mesh, TINY.points, np.random.default_rng(0), 0.5)
+    np.testing.assert_array_equal(obj.metadata["point_labels"]["points"], want)
+    _check_partition(obj, obs.mesh)
+
+
 def test_nothing_confident_gives_one_rigid_part(random_net, cabinet):
     _, obs = cabinet
     r = MonoArtReconstructor(random_net, ReconstructorConfig(confidence=1.01))
