@@ -59,8 +59,10 @@ class ReconstructorConfig:
     """Queries with a confidence below this are discarded. None: the threshold
     recorded with the checkpoint (``config.json``'s ``reconstructor.confidence``,
     chosen on the procedural val split), else 0.5 (the paper's)."""
-    min_points: int = 8
-    """A kept part with fewer points than this gives them back to the base."""
+    min_points: int = 4
+    """A kept part with fewer points than this gives them back to the base (4,
+    chosen on the procedural val split with the shipped checkpoint: 8 gives
+    mIoU 0.886, 4 gives 0.888 and finds 37 of 88 buttons instead of 34)."""
     seed: int = 0
     """Seed of the surface sampling (the result is deterministic)."""
     threads: int = 0
