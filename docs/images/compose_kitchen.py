@@ -3,7 +3,7 @@
     scenekit build examples/kitchen/scene.json -o out/kitchen --previews
     python docs/images/compose_kitchen.py out/kitchen docs/images/kitchen.png
 
-The input image on the left; beside it, five objects as scenekit rebuilt
+The input image on the left; beside it, six objects as scenekit rebuilt
 them, each at rest, half open and fully open (panels 1, 4 and 6 of
 ``scenekit render``'s six states).
 """

@@ -62,13 +62,19 @@ def test_fused_mesh_drops_the_interior_and_keeps_the_outside(cabinet, cabinet_ob
     assert np.median(d) < 0.3 * H and np.percentile(d, 95) < 0.5 * H and d.max() < 1.5 * H
 
 
-def test_point_labels_are_the_nearest_part_at_rest(cabinet, cabinet_obs):
-    rest = _rest_in_obs_frame(cabinet, cabinet_obs)
-    names = [link.name for link in cabinet.links]
-    pts = cabinet_obs.points[:600].astype(float)
+def _agreement_with_the_nearest_part(obj, obs, n: int = 600) -> float:
+    """Share of the first ``n`` points whose label is the link nearest them at rest."""
+    rest = _rest_in_obs_frame(obj, obs)
+    names = [link.name for link in obj.links]
+    pts = obs.points[:n].astype(float)
     dist = np.stack([trimesh.proximity.closest_point(m, pts)[1] for m in rest.values()], axis=1)
     nearest = np.array([names.index(k) for k in rest])[dist.argmin(axis=1)]
-    assert (nearest == cabinet_obs.labels[:600]).mean() >= 0.95
+    return float((nearest == obs.labels[:n]).mean())
+
+
+def test_point_labels_are_the_nearest_part_at_rest(cabinet, cabinet_obs):
+    names = [link.name for link in cabinet.links]
+    assert _agreement_with_the_nearest_part(cabinet, cabinet_obs) >= 0.95
     assert set(np.unique(cabinet_obs.labels)) == set(range(len(names)))
 
 
@@ -135,21 +141,18 @@ def test_crease_share_samples_small_parts_more_and_labels_them_alike():
     """A crease share draws more points on buttons and handles, labelled like the rest."""
     from objectrec.data import procedural
 
-    oven = procedural.generate("Microwave", seed=5)
-    small = [k for k, link in enumerate(oven.links) if link.label in ("button", "knob", "handle")]
+    microwave = procedural.generate("Microwave", seed=5)
+    small = [
+        k for k, link in enumerate(microwave.links) if link.label in ("button", "knob", "handle")
+    ]
     assert small
     counts = []
     for share in (0.0, 0.5):
-        obs = observe(oven, ObservationConfig(points=3000, crease_share=share))
+        obs = observe(microwave, ObservationConfig(points=3000, crease_share=share))
         assert obs.points.shape == (3000, 3)
         counts.append(int(np.isin(obs.labels, small).sum()))
     assert counts[1] > 2 * counts[0]
-    rest = _rest_in_obs_frame(oven, obs)
-    names = [link.name for link in oven.links]
-    pts = obs.points[:600].astype(float)
-    dist = np.stack([trimesh.proximity.closest_point(m, pts)[1] for m in rest.values()], axis=1)
-    nearest = np.array([names.index(k) for k in rest])[dist.argmin(axis=1)]
-    assert (nearest == obs.labels[:600]).mean() >= 0.95
+    assert _agreement_with_the_nearest_part(microwave, obs) >= 0.95
     with pytest.raises(ValueError, match="crease_share"):
         ObservationConfig(crease_share=1.0)
 
