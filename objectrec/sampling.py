@@ -48,11 +48,10 @@ def sample_surface(
     if not 0.0 <= crease_share < 1.0:
         raise ValueError(f"crease_share: must be in [0, 1), got {crease_share}")
     if crease_share == 0.0:
-        points, faces = trimesh.sample.sample_surface(mesh, count, seed=rng)
-        return np.asarray(points), np.asarray(faces)
+        return trimesh.sample.sample_surface(mesh, count, seed=rng)
     pool = max(CREASE_POOL, 2 * count)
     points, faces = trimesh.sample.sample_surface(mesh, pool, seed=rng)
-    score = crease_score(np.asarray(points), np.asarray(mesh.face_normals)[faces])
+    score = crease_score(points, mesh.face_normals[faces])
     weight = score**2 + 1e-12  # every pool point can be drawn, so the pick never runs short
     n_crease = round(count * crease_share)
     crease = rng.choice(pool, size=n_crease, replace=False, p=weight / weight.sum())
@@ -60,4 +59,4 @@ def sample_surface(
     rest[crease] = False
     plain = rng.choice(np.flatnonzero(rest), size=count - n_crease, replace=False)
     pick = np.concatenate([crease, plain])
-    return np.asarray(points)[pick], np.asarray(faces)[pick]
+    return points[pick], faces[pick]

@@ -264,6 +264,8 @@ def read_spec(root: str | Path) -> DatasetSpec:
         return DatasetSpec.from_json(json.loads(path.read_text()))
     except FileNotFoundError as e:
         raise ShardError(f"{path}: no such file (not a dataset directory)") from e
+    except OSError as e:
+        raise ShardError(f"{path}: cannot read ({e})") from e
     except (ValueError, TypeError, KeyError) as e:
         raise ShardError(f"{path}: not a dataset description ({e})") from e
 

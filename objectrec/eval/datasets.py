@@ -187,9 +187,9 @@ def _procedural_keys(split: str, per_category: int | None) -> list[tuple]:
 def _shard_dir_keys(root: Path) -> tuple[list[tuple], dict]:
     shards = _shards_module(str(root))
     try:
-        spec = shards.DatasetSpec.from_json(json.loads((root / "dataset.json").read_text()))
-    except (OSError, ValueError, TypeError) as e:
-        raise DatasetError(f"{root}/dataset.json: cannot read a dataset spec ({e})") from e
+        spec = shards.read_spec(root)
+    except shards.ShardError as e:
+        raise DatasetError(f"cannot read a dataset spec: {e}") from e
     return _plan_keys(spec), dataclasses.asdict(spec.observation)
 
 
