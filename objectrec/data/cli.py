@@ -41,6 +41,26 @@ def _categories(values: list[str] | None, catalogue) -> tuple[str, ...]:
     return tuple(c for value in values for c in value.split(",") if c)
 
 
+_CATALOGUE_HELP = (
+    f"module that makes the objects (default {DEFAULT_CATALOGUE}; "
+    "objectrec.data.procedural.composite: fronts tied to no category, for training)"
+)
+
+_CATALOGUE_NEEDS = ("CATEGORIES", "variants", "training_variants", "generate")
+
+
+def _catalogue(name: str):
+    """The catalogue module ``name``, or a DataError saying why it cannot be one."""
+    try:
+        module = importlib.import_module(name)
+    except ImportError as e:
+        raise DataError(f"--catalogue {name}: cannot import it ({e})") from None
+    missing = [attr for attr in _CATALOGUE_NEEDS if not hasattr(module, attr)]
+    if missing:
+        raise DataError(f"--catalogue {name}: not a catalogue (lacks {', '.join(missing)})")
+    return module
+
+
 def _parser() -> argparse.ArgumentParser:
     common = argparse.ArgumentParser(add_help=False)
     common.add_argument(
@@ -71,7 +91,7 @@ def _parser() -> argparse.ArgumentParser:
         "--crease-share", type=float, default=0.0,
         help="share of the points drawn at creases, not by area (default 0)",
     )  # fmt: skip
-    g.add_argument("--catalogue", default=DEFAULT_CATALOGUE, help=argparse.SUPPRESS)
+    g.add_argument("--catalogue", default=DEFAULT_CATALOGUE, help=_CATALOGUE_HELP)
 
     v = command("preview", "contact sheet PNG: objects at rest and fully open")
     v.add_argument("--categories", nargs="+", help="category names (default: all)")
@@ -84,7 +104,7 @@ def _parser() -> argparse.ArgumentParser:
     v.add_argument("--size", type=int, default=224, help="pixels per view")
     v.add_argument("--columns", type=int, default=3, help="objects per row")
     v.add_argument("--out", type=Path, required=True, help="PNG to write")
-    v.add_argument("--catalogue", default=DEFAULT_CATALOGUE, help=argparse.SUPPRESS)
+    v.add_argument("--catalogue", default=DEFAULT_CATALOGUE, help=_CATALOGUE_HELP)
 
     i = command("inspect", "summarise a shard directory")
     i.add_argument("dir", type=Path)
@@ -124,7 +144,7 @@ def _progress_bar(description: str, enabled: bool):
 
 
 def _generate(args) -> int:
-    catalogue = importlib.import_module(args.catalogue)
+    catalogue = _catalogue(args.catalogue)
     spec = DatasetSpec(
         split=args.split,
         categories=_categories(args.categories, catalogue),
@@ -159,7 +179,7 @@ def _preview(args) -> int:
         objects = [load_partnet(f) for f in folders]
         captions = [f"{o.name}" for o in objects]
     else:
-        catalogue = importlib.import_module(args.catalogue)
+        catalogue = _catalogue(args.catalogue)
         spec = DatasetSpec(
             split=args.split,
             categories=_categories(args.categories, catalogue),

@@ -302,10 +302,10 @@ def write_shards(
     the same directory is an error. ``workers`` processes generate objects in
     parallel (1: in this process). ``progress(done, total)`` counts objects.
     """
+    items = plan(spec)  # before anything is written: a spec it refuses leaves no directory
     root = Path(out)
     root.mkdir(parents=True, exist_ok=True)
     _check_or_write_spec(root, spec)
-    items = plan(spec)
     shards = [
         items[k * spec.shard_size : (k + 1) * spec.shard_size] for k in range(spec.num_shards)
     ]

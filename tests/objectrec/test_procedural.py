@@ -10,6 +10,7 @@ import trimesh
 from assetio import JointType
 from assetio.kinematics import articulate, forward_kinematics, link_meshes
 from objectrec.data import procedural
+from objectrec.data.procedural import composite
 
 ALL = [(c, v) for c in procedural.CATEGORIES for v in procedural.variants(c)]
 
@@ -121,11 +122,7 @@ def test_same_seed_same_object_different_seeds_differ(category):
     assert not procedural.generate(category, 12, variant).isclose(a)
 
 
-@pytest.mark.parametrize(("category", "variant"), ALL)
-def test_object_is_canonical_labelled_and_valid(objects, category, variant):
-    obj = objects[category, variant]
-    assert obj.category == category
-    assert obj.metadata["variant"] == variant and obj.metadata["seed"] == 3
+def _assert_canonical_labelled_and_valid(obj) -> None:
     lo, hi = articulate(obj).bounds
     assert max(hi - lo) == pytest.approx(1.0, abs=1e-6)
     np.testing.assert_allclose((lo + hi) / 2, 0.0, atol=1e-6)
@@ -143,9 +140,8 @@ def test_object_is_canonical_labelled_and_valid(objects, category, variant):
     assert sum(len(link.mesh.faces) for link in obj.links if link.mesh is not None) < 20_000
 
 
-@pytest.mark.parametrize(("category", "variant"), ALL)
-def test_moving_parts_clear_the_body_at_rest_and_when_open(objects, category, variant):
-    obj = objects[category, variant]
+def _assert_parts_clear_the_body(obj) -> None:
+    """At rest nothing moving reaches into another part; opened, nothing into its ancestors."""
     solids = {lk.name: _Solid(lk.mesh) for lk in obj.links if lk.mesh is not None}
     for joint in obj.movable_joints:
         others = [lk.name for lk in obj.links if lk.name not in _subtree(obj, joint.child)]
@@ -154,6 +150,57 @@ def test_moving_parts_clear_the_body_at_rest_and_when_open(objects, category, va
             upper, ancestors = joint.limits[1], _ancestors(obj, joint.child)
             hit = _collisions(obj, solids, joint, upper, ancestors)
             assert hit == [], f"{joint.name} at its upper limit"
+
+
+@pytest.mark.parametrize(("category", "variant"), ALL)
+def test_object_is_canonical_labelled_and_valid(objects, category, variant):
+    obj = objects[category, variant]
+    assert obj.category == category
+    assert obj.metadata["variant"] == variant and obj.metadata["seed"] == 3
+    _assert_canonical_labelled_and_valid(obj)
+
+
+@pytest.mark.parametrize(("category", "variant"), ALL)
+def test_moving_parts_clear_the_body_at_rest_and_when_open(objects, category, variant):
+    _assert_parts_clear_the_body(objects[category, variant])
+
+
+COMPOSITE = [(v, s) for v in composite.VARIANTS for s in range(4)]
+
+
+@pytest.mark.parametrize(("variant", "seed"), COMPOSITE)
+def test_composite_objects_are_valid_and_their_parts_clear_the_body(variant, seed):
+    obj = composite.generate("Composite", seed, variant)
+    assert obj.category == "Composite" and obj.metadata["variant"] == variant
+    assert composite.generate("Composite", seed, variant).isclose(obj)
+    _assert_canonical_labelled_and_valid(obj)
+    _assert_parts_clear_the_body(obj)
+
+
+def test_composite_fronts_are_tied_to_no_layout_and_to_no_category():
+    """Over a hundred objects, leaves turn about both horizontal and vertical axes,
+    sashes both turn and slide, drawers and controls appear; and the category is
+    one the category head does not know, so training leaves it out of that loss."""
+    from objectrec.model.vocab import CATEGORIES as HEAD_CATEGORIES
+
+    seen = set()
+    for seed in range(100):
+        obj = composite.generate("Composite", seed)
+        for joint in obj.movable_joints:
+            label = obj.link(joint.child).label
+            axis = np.abs(np.asarray(joint.axis))
+            seen.add((label, joint.type, "vertical" if axis[2] > 0.9 else "horizontal"))
+    for hinge in ("vertical", "horizontal"):
+        assert ("door", JointType.REVOLUTE, hinge) in seen
+        assert ("sash", JointType.REVOLUTE, hinge) in seen
+    assert any(label == "sash" and jt == JointType.PRISMATIC for label, jt, _ in seen)
+    assert ("drawer", JointType.PRISMATIC, "horizontal") in seen
+    assert {label for label, _, _ in seen} >= {"knob", "button"}
+    assert set(composite.CATEGORIES).isdisjoint(HEAD_CATEGORIES)
+    with pytest.raises(ValueError, match=r"unknown category 'Oven'.*Composite"):
+        composite.generate("Oven", 0)
+    with pytest.raises(ValueError, match=r"Composite: unknown variant 'sofa'.*appliance"):
+        composite.generate("Composite", 0, "sofa")
 
 
 def test_hinged_doors_open_outwards():

@@ -239,6 +239,27 @@ def test_cli_reports_bad_input_with_an_exit_code(tmp_path, capsys):
     assert "unknown categories ['Sofa']" in capsys.readouterr().err
     assert main(["generate", "--count", "3", "--split", "holdout", "--out", str(out)]) == 2
     assert main(["inspect", str(tmp_path / "empty")]) == 1
+    capsys.readouterr()
+    assert main([*_generate_args(out)[:-2], "--catalogue", "no.such.module"]) == 1
+    assert "--catalogue no.such.module: cannot import it" in capsys.readouterr().err
+    assert main([*_generate_args(out)[:-2], "--catalogue", "json"]) == 1
+    assert "not a catalogue (lacks CATEGORIES" in capsys.readouterr().err
+    assert not out.exists()
+
+
+def test_cli_generates_the_composite_catalogue_whose_category_training_ignores(tmp_path, capsys):
+    from objectrec.data.dataset import ShardDataset
+    from objectrec.model.vocab import CATEGORIES as HEAD_CATEGORIES
+    from objectrec.train.targets import TrainingSet
+
+    out = tmp_path / "ds"
+    args = ["generate", "--count", "3", "--split", "train", "--out", str(out), "--points", "64",
+            "--resolution", "20", "--catalogue", "objectrec.data.procedural.composite"]  # fmt: skip
+    assert main(args) == 0
+    assert main(["inspect", str(out)]) == 0
+    assert "Composite" in capsys.readouterr().out
+    items = TrainingSet(ShardDataset([out]), 32, flip=False, categories=HEAD_CATEGORIES)
+    assert [items[k][3] for k in range(3)] == [-1, -1, -1]  # no category target
 
 
 def test_cli_preview_draws_a_contact_sheet(tmp_path):
