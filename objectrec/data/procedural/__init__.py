@@ -34,6 +34,7 @@ __all__ = [
     "HELD_OUT_VARIANTS",
     "PART_LABELS",
     "generate",
+    "pick_variant",
     "training_variants",
     "variants",
 ]
@@ -139,6 +140,21 @@ def training_variants(category: str) -> tuple[str, ...]:
     return tuple(v for v in variants(category) if v not in held)
 
 
+def pick_variant(
+    category: str, seed: int, variant: str | None, names: tuple[str, ...], stream: int
+) -> str:
+    """``variant`` checked against ``names``, or, given None, one of them drawn from
+    ``seed`` on its own random ``stream`` (so that the geometry's draws stay the same)."""
+    if variant is None:
+        pick = np.random.default_rng([seed, stream])
+        return names[int(pick.integers(len(names)))]
+    if variant not in names:
+        raise ValueError(
+            f"{category}: unknown variant {variant!r}; valid variants: {', '.join(names)}"
+        )
+    return variant
+
+
 def generate(category: str, seed: int, variant: str | None = None) -> ArticulatedObject:
     """The object of ``category`` for ``seed``, in the canonical frame.
 
@@ -147,13 +163,7 @@ def generate(category: str, seed: int, variant: str | None = None) -> Articulate
     """
     build, names = _entry(category)
     seed = int(seed)
-    if variant is None:
-        pick = np.random.default_rng([seed, _VARIANT_STREAM])
-        variant = names[int(pick.integers(len(names)))]
-    elif variant not in names:
-        raise ValueError(
-            f"{category}: unknown variant {variant!r}; valid variants: {', '.join(names)}"
-        )
+    variant = pick_variant(category, seed, variant, names, _VARIANT_STREAM)
     assembly = build(np.random.default_rng(seed), variant)
     metric = assembly.build(f"{category}_{variant}_{seed}", category)
     return normalise(metric, {"variant": variant, "seed": seed})

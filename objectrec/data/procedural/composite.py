@@ -32,6 +32,7 @@ import numpy as np
 
 from assetio import ArticulatedObject, JointType
 
+from . import pick_variant
 from .appliances import _button, _dial
 from .cabinetry import Cell, FrontStyle, _door, carcass, drawer, front_gap
 from .fixtures import _sash
@@ -88,13 +89,7 @@ def generate(category: str, seed: int, variant: str | None = None) -> Articulate
     """The composite object for ``seed``, in the canonical frame (as procedural.generate)."""
     _check(category)
     seed = int(seed)
-    if variant is None:
-        pick = np.random.default_rng([seed, _VARIANT_STREAM])
-        variant = VARIANTS[int(pick.integers(len(VARIANTS)))]
-    elif variant not in VARIANTS:
-        raise ValueError(
-            f"{category}: unknown variant {variant!r}; valid variants: {', '.join(VARIANTS)}"
-        )
+    variant = pick_variant(category, seed, variant, VARIANTS, _VARIANT_STREAM)
     rng = np.random.default_rng([seed, 0xF2047])
     if variant == "frame":
         asm = _frame(rng)
