@@ -5,12 +5,18 @@ pool has run can hang for ever. And torch otherwise starts one thread per
 core in every worker; oversubscribed cores make it several times slower.
 ``objectrec eval --workers`` and ``scenekit.build_scenes`` both use
 :func:`process_pool`.
+
+A worker ends itself within a second of its parent's death (a parent killed
+by a signal runs no clean-up, and its workers would otherwise go on with the
+work already queued to them).
 """
 
 from __future__ import annotations
 
 import multiprocessing
 import os
+import threading
+import time
 from collections.abc import Callable
 from concurrent.futures import ProcessPoolExecutor
 
@@ -27,7 +33,20 @@ def share_cores(threads: int) -> None:
     torch.set_num_threads(threads)
 
 
-def _start(threads: int, initializer: Callable | None, initargs: tuple) -> None:
+PARENT_POLL_S = 1.0
+"""How often a worker checks that the process that started it is still alive."""
+
+
+def _exit_with_parent(parent: int) -> None:
+    while os.getppid() == parent:
+        time.sleep(PARENT_POLL_S)
+    os._exit(1)  # orphaned: whatever it was doing has no one to return to
+
+
+def _start(parent: int, threads: int, initializer: Callable | None, initargs: tuple) -> None:
+    # the parent's pid comes from the parent: one killed while this worker was
+    # still starting has already left it to another parent
+    threading.Thread(target=_exit_with_parent, args=(parent,), daemon=True).start()
     share_cores(threads)
     if initializer is not None:
         initializer(*initargs)
@@ -41,5 +60,5 @@ def process_pool(
     threads = max(1, (os.cpu_count() or 1) // workers)
     return ProcessPoolExecutor(
         max_workers=workers, mp_context=multiprocessing.get_context("spawn"),
-        initializer=_start, initargs=(threads, initializer, initargs),
+        initializer=_start, initargs=(os.getpid(), threads, initializer, initargs),
     )  # fmt: skip
