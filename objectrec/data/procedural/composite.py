@@ -177,17 +177,14 @@ def _boxed(rng, appliance: bool) -> Assembly:
     asm.add("body", "body", meshes, density=density)
     cells = body.cells[:-1] if strip == "side" else body.cells
     glazed = appliance and style.handle == "bar" and rng.random() < 0.5
-    moving = 0
     for c, column in enumerate(cells):
         for r, cell in enumerate(column):
             kind = _front_kind(rng, cell.x1 - cell.x0, cell.z1 - cell.z0)
-            if not appliance and rng.random() < 0.12 and moving + c + r > 0:
-                continue  # an open shelf
+            if not appliance and rng.random() < 0.12 and (c, r) != (0, 0):
+                continue  # an open shelf (never the first cell: something moves)
             _fill(asm, f"c{c}r{r}", cell, kind, style, glazed, density)
-            moving += 1
     if strip == "top":
-        y = yf
-        _controls(rng, asm, (x0 + 0.03, x1 - 0.03), (height - top_h, height), y, horizontal=True)
+        _controls(rng, asm, (x0 + 0.03, x1 - 0.03), (height - top_h, height), yf, horizontal=True)
     elif strip == "side":
         cell = body.cells[-1][0]
         t = 0.012
@@ -323,14 +320,15 @@ def _sliding_sash(rng, asm, name, rect, fd, rail) -> None:
         mid = (c + d) / 2
         back, front = (a, b, mid - rail / 2, d), (a, b, c, mid + rail / 2)
         axis, travel = Z, (d - c) / 2 - rail
-    asm.parts["frame"].meshes += _sash(*back[:2], *back[2:], 0.005, 0.005 + st, rail)
-    meshes = _sash(*front[:2], *front[2:], -0.005 - st, -0.005, rail)
+    asm.parts["frame"].meshes += _sash(*back, 0.005, 0.005 + st, rail)
+    meshes = _sash(*front, -0.005 - st, -0.005, rail)
     fa, fb, fc, fd_ = front
-    grip = ((fa + fb) / 2, -0.005 - st, fc + rail / 2 if not horizontal else (fc + fd_) / 2)
-    if horizontal:
+    if horizontal:  # an upright grip on the meeting rail
         gx = fb - rail / 2 if left_moves else fa + rail / 2
-        grip = (gx, -0.005 - st, (fc + fd_) / 2)
-    meshes += bar_handle(grip, -Y, X if not horizontal else Z, 0.1, 0.025, 0.006)
+        grip, along = (gx, -0.005 - st, (fc + fd_) / 2), Z
+    else:  # a level grip on the bottom rail
+        grip, along = ((fa + fb) / 2, -0.005 - st, fc + rail / 2), X
+    meshes += bar_handle(grip, -Y, along, 0.1, 0.025, 0.006)
     asm.add(name, "sash", meshes, parent="frame", joint=JointType.PRISMATIC, axis=axis,
             limits=(0.0, float(travel * rng.uniform(0.8, 0.95))), density=GLASS)  # fmt: skip
 
