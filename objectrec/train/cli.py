@@ -46,6 +46,10 @@ def _parser() -> argparse.ArgumentParser:
         "--match-score", type=float, default=1.0,
         help="weight of the confidence reward in matching (0: the paper's mask-only cost)",
     )  # fmt: skip
+    p.add_argument(
+        "--roll", type=float, default=0.0,
+        help="probability of turning an object a quarter turn about its front axis (y)",
+    )  # fmt: skip
     p.add_argument("--checkpoint-every", type=int, default=200)
     p.add_argument("--device", default="cpu")
     p.add_argument("--threads", type=int, default=0, help="torch CPU threads (0: default)")
@@ -106,6 +110,7 @@ def main(argv: list[str] | None = None) -> int:
             data=tuple(args.data), out=args.out, stages=_stages(args), batch_size=args.batch_size,
             points=args.points, checkpoint_every=args.checkpoint_every, device=args.device,
             amp=args.amp, threads=args.threads, seed=args.seed, match_score=args.match_score,
+            roll=args.roll,
         )  # fmt: skip
         if args.init:
             model_cfg = ModelConfig.from_dict(read_config(args.init)["model"])

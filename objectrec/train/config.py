@@ -132,6 +132,10 @@ class TrainConfig:
     """Max gradient norm (paper: 0.1)."""
     flip: bool = True
     """Augment by mirroring objects in x (joints mirrored with them)."""
+    roll: float = 0.0
+    """Probability of turning an object a quarter turn about its front axis (y),
+    joints with it (:func:`objectrec.train.targets.roll_y`): side hinges become
+    top and bottom ones, so motion is read from geometry, not from which way is up."""
     checkpoint_every: int = 200
     """Steps between checkpoints (and at the end of every stage)."""
     log_every: int = 10
@@ -151,6 +155,8 @@ class TrainConfig:
             raise ValueError(f"TrainConfig.weights: unknown loss terms {bad}")
         if self.batch_size <= 0 or self.points <= 0:
             raise ValueError("TrainConfig: batch_size and points must be > 0")
+        if not 0.0 <= self.roll <= 1.0:
+            raise ValueError(f"TrainConfig: roll must be in [0, 1], got {self.roll}")
 
     @property
     def total_steps(self) -> int:

@@ -175,7 +175,12 @@ def train(
 
     shards = ShardDataset(list(cfg.data), classes=model_cfg.part_classes, cache_shards=10**6)
     data = TrainingSet(
-        shards, cfg.points, cfg.flip, model_cfg.categories, seed=cfg.seed + start_step
+        shards,
+        cfg.points,
+        cfg.flip,
+        model_cfg.categories,
+        seed=cfg.seed + start_step,
+        roll=cfg.roll,
     )
     generator = torch.Generator().manual_seed(cfg.seed * 1000 + start_stage * 100 + start_step)
     loader = DataLoader(

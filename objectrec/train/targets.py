@@ -17,7 +17,9 @@ import numpy as np
 import torch
 from torch.utils.data import Dataset
 
-__all__ = ["Batch", "PartTargets", "TrainingSet", "collate_parts", "flip_x", "rigid_parts"]
+__all__ = [
+    "Batch", "PartTargets", "TrainingSet", "collate_parts", "flip_x", "rigid_parts", "roll_y",
+]  # fmt: skip
 
 _FIXED, _REVOLUTE, _PRISMATIC, _CONTINUOUS = range(4)
 
@@ -123,16 +125,41 @@ def flip_x(points, normals, parts: PartTargets):
     return points * m, normals * m, flipped
 
 
+def roll_y(points, normals, parts: PartTargets, quarters: int):
+    """Turn an object by ``quarters`` x 90 degrees about the front axis (y).
+
+    A proper rotation: points, normals, pivots and every joint axis turn with
+    it and the limits stay. The front still faces -y and the canonical frame
+    (centred bounding box, longest side 1) is unchanged, but what was upright
+    lies on its side: a door hinged at its left edge becomes one hinged at its
+    top, so the motion has to be read from the part's geometry (where its
+    handle is) rather than from which way is up.
+    """
+    c, s = [(1, 0), (0, 1), (-1, 0), (0, -1)][quarters % 4]
+    R = torch.tensor([[c, 0, s], [0, 1, 0], [-s, 0, c]], dtype=points.dtype)
+    rolled = PartTargets(
+        parts.masks, parts.parent, parts.joint_type, parts.axis @ R.T, parts.pivot @ R.T,
+        parts.limits, parts.part_class,
+    )  # fmt: skip
+    return points @ R.T, normals @ R.T, rolled
+
+
 class TrainingSet(Dataset):
     """A :class:`~objectrec.data.dataset.ShardDataset` as training examples.
 
     Each item: (points (M, 3), normals (M, 3), labels (M,), category index,
     :class:`PartTargets`), with ``points`` drawn at random from the item's
-    points and, with ``flip``, a random mirror in x.
+    points, with ``flip``, a random mirror in x and, with probability ``roll``,
+    a quarter turn either way about y (:func:`roll_y`).
     """
 
-    def __init__(self, shards, points: int, flip: bool, categories: Sequence[str], seed: int = 0):
-        self.shards, self.points, self.flip = shards, points, flip
+    def __init__(
+        self, shards, points: int, flip: bool, categories: Sequence[str], seed: int = 0,
+        roll: float = 0.0,
+    ):  # fmt: skip
+        if not 0.0 <= roll <= 1.0:
+            raise ValueError(f"TrainingSet: roll must be a probability in [0, 1], got {roll}")
+        self.shards, self.points, self.flip, self.roll = shards, points, flip, roll
         self.categories = {c: k for k, c in enumerate(categories)}
         self.rng = np.random.default_rng(seed)
 
@@ -148,6 +175,9 @@ class TrainingSet(Dataset):
         parts = PartTargets(parts.masks[:, take], *list(parts.__dict__.values())[1:])
         if self.flip and self.rng.random() < 0.5:
             points, normals, parts = flip_x(points, normals, parts)
+        # drawn only when asked, so that runs without it see the data they always saw
+        if self.roll and self.rng.random() < self.roll:
+            points, normals, parts = roll_y(points, normals, parts, int(self.rng.choice([1, 3])))
         return points, normals, labels[take], self.categories.get(item["category"], -1), parts
 
 

@@ -21,7 +21,7 @@ from objectrec.train import (
     train,
 )
 from objectrec.train.cli import main
-from objectrec.train.targets import PartTargets, flip_x
+from objectrec.train.targets import PartTargets, flip_x, roll_y
 
 TINY = ModelConfig(
     grid=16, encoder_width=8, triplane=8, triplane_width=16, d2=32, queries=6,
@@ -184,6 +184,54 @@ def test_flip_twice_is_identity_and_keeps_motion():
     moved_then_mirrored = rotate(p, parts.axis[1], parts.pivot[1], 0.7) * torch.tensor([-1.0, 1, 1])
     mirrored_then_moved = rotate(pm, fm.axis[1], fm.pivot[1], 0.7)
     torch.testing.assert_close(moved_then_mirrored, mirrored_then_moved, atol=1e-5, rtol=0)
+
+
+def _rotate(x, axis, pivot, angle):
+    from scipy.spatial.transform import Rotation
+
+    R = torch.tensor(Rotation.from_rotvec(axis.numpy() * angle).as_matrix(), dtype=torch.float32)
+    return (x - pivot) @ R.T + pivot
+
+
+def test_roll_turns_motion_with_the_object_and_four_rolls_are_identity():
+    # 0 body; 1 door hinged at its left edge about +z; 2 drawer sliding out along -y
+    parts = PartTargets(
+        torch.ones(3, 4, dtype=torch.bool), torch.tensor([-1, 0, 0]), torch.tensor([0, 1, 2]),
+        torch.tensor([[0.0, 0, 1], [0.0, 0, 1], [0.0, -1, 0]]),
+        torch.tensor([[0.0, 0, 0], [-0.3, -0.2, 0.0], [0.0, 0, 0]]),
+        torch.tensor([[float("nan")] * 2, [0.0, 1.5], [0.0, 0.3]]),
+        torch.zeros(3, dtype=torch.long),
+    )  # fmt: skip
+    p = torch.tensor([[0.4, -0.3, 0.1], [-0.3, -0.2, 0.4], [0.1, -0.25, -0.2], [0.0, 0.1, 0.3]])
+    n = torch.nn.functional.normalize(p, dim=-1)
+    pr, nr, r = roll_y(p, n, parts, 1)
+    # the side hinge now runs along x (a top or bottom hinge); the drawer still slides out
+    torch.testing.assert_close(r.axis[1].abs(), torch.tensor([1.0, 0, 0]))
+    torch.testing.assert_close(r.axis[2], parts.axis[2])
+    torch.testing.assert_close(r.limits, parts.limits, equal_nan=True)
+    # lengths and the frame's extent are kept: still centred, longest side the same
+    torch.testing.assert_close(pr.norm(dim=-1), p.norm(dim=-1))
+    torch.testing.assert_close(nr[:, [2, 1, 0]] * torch.tensor([-1.0, 1, 1]), n)
+    torch.testing.assert_close(pr.abs().amax(0)[[2, 1, 0]], p.abs().amax(0))
+    # opening the door, then turning, is turning, then opening the turned door
+    for k in (1, 3):
+        pk, _, rk = roll_y(p, n, parts, k)
+        R = roll_y(torch.eye(3), torch.eye(3), parts, k)[0].T
+        moved_then_rolled = _rotate(p, parts.axis[1], parts.pivot[1], 0.7) @ R.T
+        rolled_then_moved = _rotate(pk, rk.axis[1], rk.pivot[1], 0.7)
+        torch.testing.assert_close(moved_then_rolled, rolled_then_moved, atol=1e-5, rtol=0)
+    back = (p, n, parts)
+    for _ in range(4):
+        back = roll_y(*back, 1)
+    torch.testing.assert_close(back[0], p, atol=1e-6, rtol=0)
+    torch.testing.assert_close(back[1], n, atol=1e-6, rtol=0)
+    torch.testing.assert_close(back[2].axis, parts.axis, atol=1e-6, rtol=0)
+    torch.testing.assert_close(back[2].pivot, parts.pivot, atol=1e-6, rtol=0)
+
+
+def test_roll_is_a_probability():
+    with pytest.raises(ValueError, match=r"roll must be in \[0, 1\], got 1.5"):
+        TrainConfig(roll=1.5)
 
 
 def test_learning_rate_warms_up_and_decays():
