@@ -158,6 +158,11 @@ def train(
         saved = read_config(last)
         model = load_checkpoint(last).train()
         model_cfg = model.cfg
+        if (share := _crease_share(cfg.data)) != model_cfg.crease_share:
+            raise ValueError(
+                f"cannot resume {last}: its network was trained on points with crease share "
+                f"{model_cfg.crease_share}, the data given now has {share}"
+            )
         start_stage, start_step = saved["state"]["stage"], saved["state"]["stage_step"]
         log.info("resuming %s at stage %d step %d", last, start_stage, start_step)
     else:

@@ -320,6 +320,11 @@ def test_the_network_records_how_its_training_points_were_sampled(shards, tmp_pa
     mixed = dataclasses.replace(cfg, data=(str(shards), str(creased)))
     with pytest.raises(ValueError, match=r"different crease shares: .* 0\.0, .*creased 0\.5"):
         train(mixed, TINY)
+    # a resumed run is refused data sampled differently from its network's
+    plain = dataclasses.replace(cfg, data=(str(shards),))
+    with pytest.raises(ValueError, match=r"cannot resume .*run/last: .* crease share 0\.5, "
+                       r"the data given now has 0\.0"):  # fmt: skip
+        train(plain, TINY, resume=True)
 
 
 def test_stages_freeze_and_resume(shards, tmp_path):
