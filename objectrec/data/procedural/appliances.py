@@ -34,9 +34,11 @@ __all__ = [
     "OVEN_VARIANTS",
     "SAFE_VARIANTS",
     "WASHER_VARIANTS",
+    "control_knob",
     "dishwasher",
     "microwave",
     "oven",
+    "panel_button",
     "refrigerator",
     "safe",
     "washing_machine",
@@ -65,7 +67,7 @@ def _style(
     )
 
 
-def _dial(asm, parent, name, at, radius, label="knob", normal=-Y) -> None:
+def control_knob(asm, parent, name, at, radius, label="knob", normal=-Y) -> None:
     """A continuous knob on a surface at ``at`` whose outward normal is ``normal``."""
     at, n = np.asarray(at, dtype=float), np.asarray(normal, dtype=float)
     h = radius * 0.9
@@ -77,7 +79,7 @@ def _dial(asm, parent, name, at, radius, label="knob", normal=-Y) -> None:
             pivot=at, axis=n, density=PLASTIC)  # fmt: skip
 
 
-def _button(asm, parent, name, centre_xz, y_face, size, travel=0.003) -> None:
+def panel_button(asm, parent, name, centre_xz, y_face, size, travel=0.003) -> None:
     """A push button in a collar on a front face at ``y = y_face``, pressing in along +Y."""
     x, z = centre_xz
     button, collar = push_button((x, y_face, z), -Y, size, travel)
@@ -209,7 +211,7 @@ def dishwasher(rng: np.random.Generator, variant: str) -> Assembly:
             axis=leaf.axis, limits=(0.0, style.door_max), density=SHEET)  # fmt: skip
     for k in range(int(rng.integers(2, 5))):  # buttons on the top strip, depth 2
         x = -width / 2 + 0.06 + k * 0.035
-        _button(asm, "door", f"door_button_{k}", (x, strip_z + 0.02), yf, (0.02, 0.012), 0.002)
+        panel_button(asm, "door", f"door_button_{k}", (x, strip_z + 0.02), yf, (0.02, 0.012), 0.002)
     n_racks = {"two_rack": 2, "three_rack": 3, "compact": 1}[variant]
     h = cell.z1 - cell.z0
     tops = {1: [0.8], 2: [0.42, 0.85], 3: [0.4, 0.78, 0.95]}[n_racks]
@@ -290,7 +292,7 @@ def oven(rng: np.random.Generator, variant: str) -> Assembly:
     r = rng.uniform(0.014, 0.022)
     for k in range(n):
         x = -width / 2 + width * (k + 0.5) / n
-        _dial(asm, "body", f"knob_{k}", (x, -depth / 2, h + strip / 2), r)
+        control_knob(asm, "body", f"knob_{k}", (x, -depth / 2, h + strip / 2), r)
     return asm
 
 
@@ -345,9 +347,11 @@ def washing_machine(rng: np.random.Generator, variant: str) -> Assembly:
             pivot=(side * R, yb - tr, zc), axis=hinge_axis(u, -Y),
             limits=(0.0, float(np.radians(rng.uniform(90, 120)))), density=GLASS)  # fmt: skip
     zs = height - strip * height / 2
-    _dial(asm, "body", "program_knob", (width / 2 - 0.12, yf, zs), rng.uniform(0.025, 0.035))
+    control_knob(asm, "body", "program_knob", (width / 2 - 0.12, yf, zs), rng.uniform(0.025, 0.035))
     for k in range(int(rng.integers(1, 5))):
-        _button(asm, "body", f"button_{k}", (width / 2 - 0.2 - 0.03 * k, zs), yf, (0.018, 0.012))
+        panel_button(
+            asm, "body", f"button_{k}", (width / 2 - 0.2 - 0.03 * k, zs), yf, (0.018, 0.012)
+        )
     return asm
 
 
@@ -402,7 +406,7 @@ def _top_loader(rng, variant, width, depth, height) -> Assembly:
     yk = (yc + y1) / 2
     for k, x in enumerate(np.linspace(x0 + 0.1, x1 - 0.1, int(rng.integers(1, 4)))):
         r = min(rng.uniform(0.02, 0.03), console_d / 2 - 0.012)
-        _dial(asm, "body", f"knob_{k}", (x, yk, height + console_h), r, normal=Z)
+        control_knob(asm, "body", f"knob_{k}", (x, yk, height + console_h), r, normal=Z)
     return asm
 
 
@@ -439,7 +443,7 @@ def microwave(rng: np.random.Generator, variant: str) -> Assembly:
     px = (cell.fx0 + cell.fx1) / 2
     if variant == "dial_panel":
         for k, z in enumerate(np.linspace(cell.z1 - 0.06, cell.z0 + 0.06, 2)):
-            _dial(asm, "body", f"dial_{k}", (px, yf, z), rng.uniform(0.018, 0.025), "dial")
+            control_knob(asm, "body", f"dial_{k}", (px, yf, z), rng.uniform(0.018, 0.025), "dial")
     else:
         # a keypad of at most 4 x 2: PartNet microwaves have a door and a few buttons
         rows, cols = int(rng.integers(2, 5)), int(rng.integers(1, 3))
@@ -449,7 +453,7 @@ def microwave(rng: np.random.Generator, variant: str) -> Assembly:
             for j in range(cols):
                 x = cell.fx0 + pw * (j + 0.5) / cols
                 z = cell.z1 - 0.04 - i * 0.03
-                _button(asm, "body", f"button_{i}_{j}", (x, z), yf, (bw, 0.018))
+                panel_button(asm, "body", f"button_{i}_{j}", (x, z), yf, (bw, 0.018))
     return asm
 
 
@@ -490,12 +494,12 @@ def safe(rng: np.random.Generator, variant: str) -> Assembly:
         for i in range(4):
             for j in range(3):
                 x = xc + (j - 1) * 0.022 + to_free_edge[0] * 0.02
-                _button(
+                panel_button(
                     asm, "door", f"key_{i}_{j}", (x, zc + 0.075 - i * 0.022), yf, (0.016, 0.016)
                 )
     else:
         r_dial = min(rng.uniform(0.03, 0.045), 0.12 * hd)
-        _dial(asm, "door", "dial", (xc, yf, zc + 0.25 * hd), r_dial, "dial")
+        control_knob(asm, "door", "dial", (xc, yf, zc + 0.25 * hd), r_dial, "dial")
     handle_at = (xc, yf, zc - 0.2 * hd)
     if variant == "wheel":
         at, spoke = np.asarray(handle_at), min(0.09, 0.2 * hd)

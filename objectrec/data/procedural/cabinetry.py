@@ -35,6 +35,7 @@ __all__ = [
     "carcass",
     "drawer",
     "fill_cell",
+    "hinged_front",
     "inner_drawer",
     "random_style",
 ]
@@ -198,17 +199,21 @@ def fill_cell(
         drawer(asm, parent, name, cell, (fx0, fx1, fz0, fz1), y_back, style, cell.y_front)
     elif kind in ("flap_down", "flap_up"):
         hinge = "bottom" if kind == "flap_down" else "top"
-        _door(asm, parent, name, (fx0, fx1, fz0, fz1), y_back, hinge, style)
+        hinged_front(asm, parent, name, (fx0, fx1, fz0, fz1), y_back, hinge, style)
         if cell.z1 - cell.z0 > 0.45:
             fixed += _shelves(cell, rng, set_back=0.01)
     elif kind.startswith("door"):
         if kind.startswith("door_pair"):
             xm = (fx0 + fx1) / 2
-            _door(asm, parent, f"{name}_l", (fx0, xm - g / 2, fz0, fz1), y_back, "left", style)
-            _door(asm, parent, f"{name}_r", (xm + g / 2, fx1, fz0, fz1), y_back, "right", style)
+            hinged_front(
+                asm, parent, f"{name}_l", (fx0, xm - g / 2, fz0, fz1), y_back, "left", style
+            )
+            hinged_front(
+                asm, parent, f"{name}_r", (xm + g / 2, fx1, fz0, fz1), y_back, "right", style
+            )
         else:
             side = "left" if "left" in kind else "right"
-            _door(asm, parent, name, (fx0, fx1, fz0, fz1), y_back, side, style)
+            hinged_front(asm, parent, name, (fx0, fx1, fz0, fz1), y_back, side, style)
         if kind.endswith("inner_drawer"):
             fixed += inner_drawer(asm, parent, f"{name}_drawer", cell, style)
         elif cell.z1 - cell.z0 > 0.45:
@@ -262,7 +267,7 @@ def _front_with_handle(rect, y_back, style: FrontStyle, horizontal: bool, at=Non
     return [slab, *bar_handle((xc, yf, zc), -Y, along, length, standoff=0.03, radius=0.006)]
 
 
-def _door(asm, parent, name, rect, y_back, hinge, style: FrontStyle) -> None:
+def hinged_front(asm, parent, name, rect, y_back, hinge, style: FrontStyle) -> None:
     """A leaf hinged at its ``hinge`` edge ("left", "right", "bottom", "top").
 
     A flap (bottom or top hinge) carries a horizontal handle near its free edge

@@ -33,9 +33,9 @@ import numpy as np
 from assetio import ArticulatedObject, JointType
 
 from . import pick_variant
-from .appliances import _button, _dial
-from .cabinetry import Cell, FrontStyle, _door, carcass, drawer, front_gap
-from .fixtures import _sash
+from .appliances import control_knob, panel_button
+from .cabinetry import Cell, FrontStyle, carcass, drawer, front_gap, hinged_front
+from .fixtures import sash_meshes
 from .parts import (
     GLASS,
     PLASTIC,
@@ -214,7 +214,7 @@ def _fill(asm, name: str, cell: Cell, kind: str, style: FrontStyle, glazed: bool
     else:
         leaves = [(name, (fx0, fx1), kind)]
     for leaf, (a, b), hinge in leaves:
-        _door(asm, "body", leaf, (a, b, fz0, fz1), y_back, hinge, style)
+        hinged_front(asm, "body", leaf, (a, b, fz0, fz1), y_back, hinge, style)
         asm.parts[leaf].density = density
         if glazed and (b - a) > 0.2 and (fz1 - fz0) > 0.2:
             m = min(0.07, 0.2 * (b - a), 0.2 * (fz1 - fz0))
@@ -238,10 +238,10 @@ def _controls(rng, asm, xs, zs, y_face: float, horizontal: bool) -> None:
         this = kind if kind != "mixed" else str(rng.choice(["knob", "button"]))
         if this == "button":
             bw = min(0.7 * pitch, 0.6 * size, 0.04)
-            _button(asm, "body", f"button_{k}", (x, z), y_face, (bw, min(bw, 0.02)))
+            panel_button(asm, "body", f"button_{k}", (x, z), y_face, (bw, min(bw, 0.02)))
         else:
             r = float(min(0.4 * pitch, 0.4 * size, rng.uniform(0.012, 0.025)))
-            _dial(asm, "body", f"{this}_{k}", (x, y_face, z), r, this)
+            control_knob(asm, "body", f"{this}_{k}", (x, y_face, z), r, this)
 
 
 # --- shallow frames of sashes ------------------------------------------------------
@@ -283,7 +283,9 @@ def _frame(rng) -> Assembly:
         if kind == "fixed" and not moved and k == n - 1:
             kind = "left"
         if kind == "fixed":
-            asm.parts["frame"].meshes += _sash(a, b, c, d, -0.005, 0.005, min(rail, (b - a) / 4))
+            asm.parts["frame"].meshes += sash_meshes(
+                a, b, c, d, -0.005, 0.005, min(rail, (b - a) / 4)
+            )
             continue
         moved = True
         r = min(rail, (b - a) / 4, (d - c) / 4)
@@ -293,7 +295,7 @@ def _frame(rng) -> Assembly:
         y_back = fd / 2 - 0.01
         st = min(fd - 0.02, 0.06)
         leaf = front_leaf(a, b, c, d, y_back, st, kind)
-        sash = _sash(a, b, c, d, y_back - st, y_back, r)
+        sash = sash_meshes(a, b, c, d, y_back - st, y_back, r)
         grip_at = leaf.free_edge + leaf.inward * r / 2
         along = Z if kind in ("left", "right") else X
         length = min(0.15, 0.5 * ((d - c) if kind in ("left", "right") else (b - a)))
@@ -320,8 +322,8 @@ def _sliding_sash(rng, asm, name, rect, fd, rail) -> None:
         mid = (c + d) / 2
         back, front = (a, b, mid - rail / 2, d), (a, b, c, mid + rail / 2)
         axis, travel = Z, (d - c) / 2 - rail
-    asm.parts["frame"].meshes += _sash(*back, 0.005, 0.005 + st, rail)
-    meshes = _sash(*front, -0.005 - st, -0.005, rail)
+    asm.parts["frame"].meshes += sash_meshes(*back, 0.005, 0.005 + st, rail)
+    meshes = sash_meshes(*front, -0.005 - st, -0.005, rail)
     fa, fb, fc, fd_ = front
     if horizontal:  # an upright grip on the meeting rail
         gx = fb - rail / 2 if left_moves else fa + rail / 2

@@ -38,6 +38,7 @@ __all__ = [
     "faucet",
     "lamp",
     "laptop",
+    "sash_meshes",
     "toilet",
     "window",
 ]
@@ -167,7 +168,7 @@ def door(rng: np.random.Generator, variant: str) -> Assembly:
 # --- Window ----------------------------------------------------------------------
 
 
-def _sash(x0, x1, z0, z1, y0, y1, rail) -> list:
+def sash_meshes(x0, x1, z0, z1, y0, y1, rail) -> list:
     """A glazed sash: four rails around a pane, y0..y1 deep."""
     return [
         box((x0, y0, z0), (x1, y1, z0 + rail)),
@@ -203,9 +204,9 @@ def window(rng: np.random.Generator, variant: str) -> Assembly:
     if variant == "sliding":
         # two sashes in two tracks; the front one slides over the back one
         sw = w2 + rail / 2
-        back = _sash(-w2 + g, -w2 + sw, -h2 + g, h2 - g, 0.005, 0.005 + st, rail)
+        back = sash_meshes(-w2 + g, -w2 + sw, -h2 + g, h2 - g, 0.005, 0.005 + st, rail)
         asm.parts["frame"].meshes += back
-        front = _sash(w2 - sw, w2 - g, -h2 + g, h2 - g, -0.005 - st, -0.005, rail)
+        front = sash_meshes(w2 - sw, w2 - g, -h2 + g, h2 - g, -0.005 - st, -0.005, rail)
         front.append(box((w2 - sw + 0.005, -0.005 - st - 0.02, -0.08),
                          (w2 - sw + rail - 0.005, -0.005 - st, 0.08)))  # fmt: skip
         travel = (2 * w2 - sw - g) * rng.uniform(0.8, 0.95)
@@ -213,9 +214,9 @@ def window(rng: np.random.Generator, variant: str) -> Assembly:
                 limits=(0.0, travel - 0.01), density=WOOD)  # fmt: skip
     elif variant == "double_hung":
         sh = h2 + rail / 2
-        upper = _sash(-w2 + g, w2 - g, h2 - sh, h2 - g, 0.005, 0.005 + st, rail)
+        upper = sash_meshes(-w2 + g, w2 - g, h2 - sh, h2 - g, 0.005, 0.005 + st, rail)
         asm.parts["frame"].meshes += upper
-        lower = _sash(-w2 + g, w2 - g, -h2 + g, -h2 + sh, -0.005 - st, -0.005, rail)
+        lower = sash_meshes(-w2 + g, w2 - g, -h2 + g, -h2 + sh, -0.005 - st, -0.005, rail)
         lower.append(box((-0.06, -0.005 - st - 0.02, -h2 + sh - rail),
                          (0.06, -0.005 - st, -h2 + sh - rail + 0.012)))  # fmt: skip
         travel = (2 * h2 - sh - g) * rng.uniform(0.7, 0.95)
@@ -226,7 +227,7 @@ def window(rng: np.random.Generator, variant: str) -> Assembly:
         y_back = fd / 2 - 0.01
         st = fd - 0.02
         leaf = front_leaf(-w2 + g, w2 - g, -h2 + g, h2 - g, y_back, st, hinge)
-        sash = _sash(-w2 + g, w2 - g, -h2 + g, h2 - g, y_back - st, y_back, rail)
+        sash = sash_meshes(-w2 + g, w2 - g, -h2 + g, h2 - g, y_back - st, y_back, rail)
         top = (75, 90) if hinge != "top" else (35, 60)
         asm.add("sash", "sash", sash, parent="frame", joint=JointType.REVOLUTE, pivot=leaf.pivot,
                 axis=leaf.axis, limits=(0.0, float(np.radians(rng.uniform(*top)))),
