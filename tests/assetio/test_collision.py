@@ -25,13 +25,18 @@ def _u_shape() -> trimesh.Trimesh:
     return mesh
 
 
+UNHURRIED = 600.0
+"""A CoACD budget no loaded machine runs out of: tests that need CoACD's pieces
+must not get the hull fallback because the CPU was busy (the budget is wall-clock)."""
+
+
 def _inside_any(pieces, point) -> bool:
     return any(bool(p.contains([point])[0]) for p in pieces)
 
 
 def test_cabinet_pieces_are_convex_and_keep_the_opening():
     body = examples.cabinet().link("body").mesh
-    pieces = decompose(body)
+    pieces = decompose(body, CollisionConfig(time_budget=UNHURRIED))
     assert len(pieces) > 1
     assert all(p.is_convex for p in pieces)
     cavity = [0.0, 0.0, 0.75]
@@ -46,7 +51,7 @@ def test_cabinet_pieces_are_convex_and_keep_the_opening():
 
 def test_concave_surface_goes_through_coacd_and_keeps_the_notch():
     mesh = _u_shape()
-    pieces = decompose(mesh, CollisionConfig(max_pieces=8))
+    pieces = decompose(mesh, CollisionConfig(max_pieces=8, time_budget=UNHURRIED))
     assert len(pieces) >= 2
     assert all(p.is_convex for p in pieces)
     notch = mesh.bounds.mean(axis=0) + np.array([0.0, 0.0, 0.1])
