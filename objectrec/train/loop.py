@@ -154,11 +154,12 @@ def train(
     last = out / "last"
     start_stage, start_step = 0, 0
     saved: dict = {}
+    share = _crease_share(cfg.data)
     if resume and (last / "config.json").exists():
         saved = read_config(last)
         model = load_checkpoint(last).train()
         model_cfg = model.cfg
-        if (share := _crease_share(cfg.data)) != model_cfg.crease_share:
+        if share != model_cfg.crease_share:
             raise ValueError(
                 f"cannot resume {last}: its network was trained on points with crease share "
                 f"{model_cfg.crease_share}, the data given now has {share}"
@@ -166,7 +167,7 @@ def train(
         start_stage, start_step = saved["state"]["stage"], saved["state"]["stage_step"]
         log.info("resuming %s at stage %d step %d", last, start_stage, start_step)
     else:
-        model_cfg = replace(model_cfg or ModelConfig(), crease_share=_crease_share(cfg.data))
+        model_cfg = replace(model_cfg or ModelConfig(), crease_share=share)
         torch.manual_seed(cfg.seed)
         model = build_model(model_cfg)
         if init is not None:

@@ -158,6 +158,13 @@ def test_rigid_parts_merge_fixed_links_and_drop_hidden_ones():
     assert parts.masks.sum(0).eq(1).all()
 
 
+def _rotate(x, axis, pivot, angle):
+    from scipy.spatial.transform import Rotation
+
+    R = torch.tensor(Rotation.from_rotvec(axis.numpy() * angle).as_matrix(), dtype=torch.float32)
+    return (x - pivot) @ R.T + pivot
+
+
 def test_flip_twice_is_identity_and_keeps_motion():
     parts = PartTargets(
         torch.ones(2, 3, dtype=torch.bool), torch.tensor([-1, 0]), torch.tensor([0, 1]),
@@ -172,25 +179,11 @@ def test_flip_twice_is_identity_and_keeps_motion():
     torch.testing.assert_close(p1, p)
     torch.testing.assert_close(f1.axis, parts.axis)
 
-    def rotate(x, axis, pivot, angle):
-        from scipy.spatial.transform import Rotation
-
-        R = torch.tensor(
-            Rotation.from_rotvec(axis.numpy() * angle).as_matrix(), dtype=torch.float32
-        )
-        return (x - pivot) @ R.T + pivot
-
     pm, _, fm = flip_x(p, n, parts)
-    moved_then_mirrored = rotate(p, parts.axis[1], parts.pivot[1], 0.7) * torch.tensor([-1.0, 1, 1])
-    mirrored_then_moved = rotate(pm, fm.axis[1], fm.pivot[1], 0.7)
+    mirror = torch.tensor([-1.0, 1, 1])
+    moved_then_mirrored = _rotate(p, parts.axis[1], parts.pivot[1], 0.7) * mirror
+    mirrored_then_moved = _rotate(pm, fm.axis[1], fm.pivot[1], 0.7)
     torch.testing.assert_close(moved_then_mirrored, mirrored_then_moved, atol=1e-5, rtol=0)
-
-
-def _rotate(x, axis, pivot, angle):
-    from scipy.spatial.transform import Rotation
-
-    R = torch.tensor(Rotation.from_rotvec(axis.numpy() * angle).as_matrix(), dtype=torch.float32)
-    return (x - pivot) @ R.T + pivot
 
 
 def test_roll_turns_motion_with_the_object_and_four_rolls_are_identity():
