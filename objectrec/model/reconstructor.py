@@ -6,6 +6,7 @@
     sample = sample_surface(mesh, M, seed, share)  # points, normals, face ids
     pred = predict(model, frame.forward(points))  # one forward pass
     parts = select_parts(pred, threshold)         # confident queries, tree, point labels
+    pred, parts = split_components(pred, parts, ...)  # a row of buttons: one part each
     face_labels = label_faces(mesh, points, labels)
     return assemble(mesh, frame, parts, face_labels)
 
@@ -25,6 +26,8 @@ from pathlib import Path
 import numpy as np
 import torch
 import trimesh
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
 from assetio import ArticulatedObject, Joint, JointType, Link
@@ -35,7 +38,10 @@ from .checkpoint import DEFAULT_CHECKPOINT, CheckpointError, load_checkpoint, re
 from .network import MonoArtNet
 from .tree import build_tree
 
-__all__ = ["MonoArtReconstructor", "Prediction", "ReconstructorConfig", "checkpoint_confidence"]
+__all__ = [
+    "MonoArtReconstructor", "Prediction", "ReconstructorConfig", "checkpoint_confidence",
+    "split_components",
+]  # fmt: skip
 
 log = logging.getLogger(__name__)
 
@@ -63,6 +69,13 @@ class ReconstructorConfig:
     """A kept part with fewer points than this gives them back to the base (4,
     chosen on the procedural val split with the shipped checkpoint: 8 gives
     mIoU 0.886, 4 gives 0.888 and finds 37 of 88 buttons instead of 34)."""
+    split: float = 0.25
+    """A kept prismatic or continuous part whose points fall into separate
+    pieces (connected through same-part neighbours) becomes one part per piece
+    holding at least this share of its largest piece's points (and
+    ``min_points``); 0 turns splitting off. See :func:`split_components`."""
+    split_neighbours: int = 8
+    """k of the k-nearest-neighbour graph the pieces are connected in."""
     seed: int = 0
     """Seed of the surface sampling (the result is deterministic)."""
     threads: int = 0
@@ -216,6 +229,119 @@ def select_parts(
         kept = np.delete(kept, small)
 
 
+SPLIT_TYPES = frozenset({JointType.PRISMATIC, JointType.CONTINUOUS})
+"""Joint types whose parts :func:`split_components` splits: a row of buttons
+pushes along one axis and a row of knobs turns about parallel axes through
+their own centres, so each piece keeps its query's motion. A revolute part is
+never split: two pieces of a door share its hinge, which moving a copy of the
+joint to the second piece would get wrong."""
+
+
+def _with_copies(pred: Prediction, source: np.ndarray, shift: np.ndarray) -> Prediction:
+    """``pred`` with a copy of query ``source[r]`` appended for each r, its pivot
+    and centroid moved by ``shift[r]`` (canonical frame); the copies' parent
+    scores are their source's, and a copy cannot be its source's parent or child."""
+    Q = len(pred.confidence)
+    body, world = pred.parent_logits[:, :Q], pred.parent_logits[:, Q:]
+    body = np.concatenate([body, body[:, source]], axis=1)
+    body = np.concatenate([body, body[source]], axis=0)
+    world = np.concatenate([world, world[source]], axis=0)
+    copies = Q + np.arange(len(source))
+    body[copies, source] = -np.inf
+    body[source, copies] = -np.inf
+
+    def extend(a: np.ndarray, add: np.ndarray | None = None) -> np.ndarray:
+        rows = a[source] if add is None else a[source] + add
+        return np.concatenate([a, rows], axis=0)
+
+    return dataclasses.replace(
+        pred,
+        masks=extend(pred.masks), confidence=extend(pred.confidence),
+        joint_type=extend(pred.joint_type), fixed_logprob=extend(pred.fixed_logprob),
+        axis=extend(pred.axis), pivot=extend(pred.pivot, shift), limits=extend(pred.limits),
+        part_class=extend(pred.part_class), parent_logits=np.concatenate([body, world], axis=1),
+        centroids=extend(pred.centroids, shift),
+    )  # fmt: skip
+
+
+def _subtree(parent: np.ndarray, k: int) -> list[int]:
+    """Part ``k`` and every part below it in the tree ``parent``."""
+    out, frontier = [k], [k]
+    while frontier:
+        frontier = [int(c) for c in np.flatnonzero(np.isin(parent, frontier))]
+        out += frontier
+    return out
+
+
+def split_components(
+    pred: Prediction,
+    parts: tuple[np.ndarray, np.ndarray, np.ndarray],
+    points: np.ndarray,
+    joint_types: tuple[str, ...],
+    cfg: ReconstructorConfig,
+) -> tuple[Prediction, tuple[np.ndarray, np.ndarray, np.ndarray]]:
+    """One part per separate piece of a prismatic or continuous query's points.
+
+    A query's mask can cover a whole row of a keypad's buttons (the same
+    motion, a few tri-plane cells apart). The points of each kept part are
+    split into the pieces they form in the k-nearest-neighbour graph of all
+    M canonical ``points``, keeping only edges between two points of that
+    part or of the parts below it (which move with it) that are no longer
+    than twice the median distance to the k-th neighbour. Every piece but
+    the largest with at least ``cfg.split`` of the largest piece's points
+    (and ``cfg.min_points``) becomes a new part: it copies the query's type,
+    axis, limits and class, hangs from the same parent, and has the pivot
+    moved by its own centroid's offset from the part's. The largest piece
+    keeps the query, its children and any smaller pieces. Returns the
+    prediction with the copies appended as new queries and ``(kept, parent,
+    labels)`` extended to them (the tree stays one tree: a copy is a leaf
+    next to its source).
+    """
+    kept, parent, labels = parts
+    if cfg.split <= 0 or len(points) < 2:
+        return pred, parts
+    k = min(cfg.split_neighbours, len(points) - 1)
+    dist, nearest = cKDTree(points).query(points, k=k + 1)
+    i = np.repeat(np.arange(len(points)), k)
+    j = nearest[:, 1:].ravel()
+    # an edge longer than twice the typical k-th neighbour distance is a jump
+    # across a gap, not a step along the surface
+    near = dist[:, 1:].ravel() <= 2 * np.median(dist[:, -1])
+    i, j = i[near], j[near]
+    source, shift, members = [], [], []
+    for k_part, q in enumerate(kept):
+        if parent[k_part] < 0 or JointType(joint_types[int(pred.joint_type[q])]) not in SPLIT_TYPES:
+            continue
+        # the part and what hangs from it move as one: a caster's two fork
+        # prongs are one piece through the wheel between them
+        moving = np.isin(labels, _subtree(parent, k_part))
+        same = moving[i] & moving[j]
+        graph = coo_matrix((np.ones(int(same.sum())), (i[same], j[same])), (len(points),) * 2)
+        _, piece = connected_components(graph, directed=False)
+        inside = np.flatnonzero(labels == k_part)
+        ids, counts = np.unique(piece[inside], return_counts=True)
+        floor = max(cfg.min_points, cfg.split * counts.max())
+        order = np.argsort(-counts, kind="stable")
+        big = ids[order][counts[order] >= floor]
+        whole = points[inside].mean(0)
+        for c in big[1:]:
+            own = inside[piece[inside] == c]
+            source.append(q)
+            shift.append(points[own].mean(0) - whole)
+            members.append((own, k_part))
+    if not source:
+        return pred, parts
+    Q, K = len(pred.confidence), len(kept)
+    labels = labels.copy()
+    new_parent = [parent[k_part] for _, k_part in members]
+    for r, (own, _) in enumerate(members):
+        labels[own] = K + r
+    kept = np.concatenate([kept, Q + np.arange(len(source))])
+    parent = np.concatenate([parent, np.asarray(new_parent, dtype=parent.dtype)])
+    pred = _with_copies(pred, np.asarray(source), np.asarray(shift))
+    return pred, (kept, parent, labels)
+
+
 def label_faces(mesh: trimesh.Trimesh, points: np.ndarray, labels: np.ndarray) -> np.ndarray:
     """Each face takes the label of the sample point nearest its centroid."""
     _, nearest = cKDTree(points).query(np.asarray(mesh.triangles_center), k=1)
@@ -356,8 +482,11 @@ class MonoArtReconstructor:
         points, normals, _ = sample_surface(
             mesh, cfg.points or self.model.cfg.points, cfg.seed, self.model.cfg.crease_share
         )
-        pred = predict(self.model, frame.forward(points), normals, cfg.amp)
-        kept, parent, point_labels = select_parts(pred, cfg)
+        canonical = frame.forward(points)
+        pred = predict(self.model, canonical, normals, cfg.amp)
+        pred, (kept, parent, point_labels) = split_components(
+            pred, select_parts(pred, cfg), canonical, self.model.cfg.joint_types, cfg
+        )
         face_labels = label_faces(mesh, points, point_labels)
         return assemble(
             mesh, frame, pred, kept, parent, face_labels, points, point_labels,

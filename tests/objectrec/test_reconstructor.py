@@ -10,7 +10,12 @@ import trimesh
 from assetio import JointType, link_meshes
 from objectrec import ReconstructionError, Reconstructor, ReconstructorProtocol
 from objectrec.model import DEFAULT_CHECKPOINT, ModelConfig, build_model, is_tree, save_checkpoint
-from objectrec.model.reconstructor import MonoArtReconstructor, ReconstructorConfig
+from objectrec.model.reconstructor import (
+    MonoArtReconstructor,
+    Prediction,
+    ReconstructorConfig,
+    split_components,
+)
 
 TINY = ModelConfig(
     grid=16, encoder_width=8, triplane=8, triplane_width=16, d2=32, queries=6,
@@ -170,6 +175,83 @@ def test_the_shipped_checkpoint_records_its_threshold():
 def test_bad_meshes(random_net, mesh, message):
     with pytest.raises(ReconstructionError, match=message):
         MonoArtReconstructor(random_net).reconstruct(mesh)
+
+
+# --- one part per piece -------------------------------------------------------------
+
+JOINT_TYPES = ModelConfig().joint_types
+
+
+def _grid(centre, n=6, pitch=0.01):
+    """n x n points on a square in the plane y = centre[1]."""
+    u = (np.arange(n) - (n - 1) / 2) * pitch
+    a, b = np.meshgrid(u, u)
+    return np.stack([a.ravel(), np.zeros(a.size), b.ravel()], 1) + centre
+
+
+def _two_pieces(joint: str, second: int = 6):
+    """A base plate and two square pieces 0.3 apart, both labelled query 1
+    (``joint``); the second piece has ``second`` x ``second`` points."""
+    base = _grid((0, 0.2, 0), n=20, pitch=0.05)
+    points = np.concatenate([base, _grid((-0.15, 0, 0)), _grid((0.15, 0, 0), n=second)])
+    labels = np.r_[np.zeros(len(base), int), np.ones(len(points) - len(base), int)]
+    Q, M = 2, len(points)
+    logits = np.zeros((Q, Q + 1))
+    pred = Prediction(
+        masks=np.zeros((Q, M)), confidence=np.array([0.9, 0.8]),
+        joint_type=np.array([0, JOINT_TYPES.index(joint)]), fixed_logprob=np.zeros(Q),
+        axis=np.array([[0, 0, 1.0], [0, -1.0, 0]]), pivot=np.array([[0, 0, 0], [-0.1, 0, 0.0]]),
+        limits=np.array([[0, 0], [0, 0.01]]), part_class=np.array([0, 1]),
+        parent_logits=logits, centroids=np.zeros((Q, 3)), category="Safe",
+    )  # fmt: skip
+    return pred, (np.array([0, 1]), np.array([-1, 0]), labels), points
+
+
+@pytest.mark.parametrize("joint", ["prismatic", "continuous"])
+def test_separate_pieces_of_a_part_become_parts(joint):
+    """Two buttons (or knobs) under one query: two parts with its motion, each
+    knob's pivot moved by its own offset, both hanging from the base."""
+    pred, parts, points = _two_pieces(joint)
+    new, (kept, parent, labels) = split_components(
+        pred, parts, points, JOINT_TYPES, ReconstructorConfig()
+    )
+    assert list(kept) == [0, 1, 2] and list(parent) == [-1, 0, 0] and is_tree(parent)
+    piece = np.abs(points[:, 1]) < 1e-9
+    first, second = piece & (points[:, 0] < 0), piece & (points[:, 0] > 0)
+    assert set(labels[first]) == {1} and set(labels[second]) == {2}
+    np.testing.assert_array_equal(labels[~(first | second)], 0)
+    assert new.joint_type[2] == pred.joint_type[1] and new.part_class[2] == 1
+    np.testing.assert_array_equal(new.axis[2], pred.axis[1])
+    np.testing.assert_array_equal(new.limits[2], pred.limits[1])
+    np.testing.assert_allclose(new.pivot[2], pred.pivot[1] + [0.15, 0, 0], atol=1e-12)
+    assert new.parent_logits.shape == (3, 4) and new.parent_logits[2, 1] == -np.inf
+
+
+def test_a_hinged_part_a_speck_or_splitting_off_keep_one_part():
+    """A revolute part is never split (its pieces share one hinge), nor is a
+    piece under ``split`` of the largest one's points, nor anything with split 0."""
+    cfg = ReconstructorConfig()
+    for pred, parts, points, c in [
+        (*_two_pieces("revolute"), cfg),
+        (*_two_pieces("prismatic", second=2), cfg),
+        (*_two_pieces("prismatic"), ReconstructorConfig(split=0)),
+    ]:
+        new, (kept, _, labels) = split_components(pred, parts, points, JOINT_TYPES, c)
+        assert new is pred and list(kept) == [0, 1]
+        np.testing.assert_array_equal(labels, parts[2])
+
+
+def test_the_split_parts_are_links_of_the_object(random_net, cabinet):
+    """With splitting on, the reconstruct is still a partition of the input's
+    faces and a tree; with it off there are never more links."""
+    _, obs = cabinet
+    on = MonoArtReconstructor(random_net).reconstruct(obs.mesh)
+    off = MonoArtReconstructor(random_net, split=0).reconstruct(obs.mesh)
+    _check_partition(on, obs.mesh)
+    assert len(off.links) <= len(on.links)
+    names = [link.name for link in on.links]
+    parent = {j.child: j.parent for j in on.joints}
+    assert is_tree(np.array([names.index(parent[n]) if n in parent else -1 for n in names]))
 
 
 # --- the shipped network -----------------------------------------------------------
