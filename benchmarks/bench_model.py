@@ -19,7 +19,11 @@ import subprocess
 import sys
 import time
 
-CASES = ("forward fp32", "forward bf16", "forward fp32 M/2", "reconstruct fp32", "reconstruct bf16")
+CASES = (
+    "forward fp32", "forward bf16", "forward fp32 M/2", "reconstruct fp32", "reconstruct bf16",
+    "reconstruct no split",
+)  # fmt: skip
+"""``reconstruct no split`` is fp32 with ``split=0``: the cost of one part per piece."""
 
 
 def _rss_mib() -> float:
@@ -44,7 +48,8 @@ def _run_case(case: str, checkpoint: str | None, points: int, threads: int, reps
     mesh = observe(obj, ObservationConfig(), seed=2_000_001).mesh
     amp = "bf16" in case
     m = points // 2 if "M/2" in case else points
-    rec = MonoArtReconstructor(checkpoint, ReconstructorConfig(points=m, amp=amp))
+    split = 0.0 if "no split" in case else ReconstructorConfig.split
+    rec = MonoArtReconstructor(checkpoint, ReconstructorConfig(points=m, amp=amp, split=split))
     frame = canonical_frame(mesh)
     p, n, _ = sample_surface(mesh, m, 0, rec.model.cfg.crease_share)
     p = frame.forward(p)
@@ -93,10 +98,10 @@ def main() -> None:
     first = next(iter(rows.values()))
     faces = first["faces"]
     print(f"M = {args.points} points, {args.threads} threads, fused cabinet with {faces} faces")
-    head = f"{'case':<20}{'M':>6}{'s (median)':>12}{'vs fwd fp32':>13}"
+    head = f"{'case':<22}{'M':>6}{'s (median)':>12}{'vs fwd fp32':>13}"
     print(f"{head}{'RSS loaded':>12}{'RSS peak':>10}")
     for case, r in rows.items():
-        print(f"{case:<20}{r['points']:>6}{r['seconds']:>12.3f}{r['seconds'] / base:>12.2f}x"
+        print(f"{case:<22}{r['points']:>6}{r['seconds']:>12.3f}{r['seconds'] / base:>12.2f}x"
               f"{r['loaded_mib']:>10.0f}MB{r['peak_mib']:>8.0f}MB")  # fmt: skip
 
 

@@ -74,6 +74,9 @@ class ReconstructorConfig:
     pieces (connected through same-part neighbours) becomes one part per piece
     holding at least this share of its largest piece's points (and
     ``min_points``); 0 turns splitting off. See :func:`split_components`."""
+    split_extent: float = 0.15
+    """A piece split off is at most this long (its bounding box's longest
+    side; the object's is 1): buttons and knobs, not fragments of a front."""
     split_neighbours: int = 8
     """k of the k-nearest-neighbour graph the pieces are connected in."""
     seed: int = 0
@@ -105,7 +108,8 @@ class Prediction:
     masks (Q, M) logits; confidence (Q,) probabilities; joint_type (Q,) codes;
     fixed_logprob (Q,) log-probability of the type head for ``fixed``;
     axis, pivot (Q, 3); limits (Q, 2) lower/upper; part_class (Q,) codes;
-    parent_logits (Q, Q + 1); category: predicted category name.
+    parent_logits (Q, Q + 1); category: predicted category name. Q is the
+    network's query count, plus the copies :func:`split_components` appends.
     """
 
     masks: np.ndarray
@@ -289,9 +293,10 @@ def split_components(
     part or of the parts below it (which move with it) that are no longer
     than twice the median distance to the k-th neighbour. Every piece but
     the largest with at least ``cfg.split`` of the largest piece's points
-    (and ``cfg.min_points``) becomes a new part: it copies the query's type,
-    axis, limits and class, hangs from the same parent, and has the pivot
-    moved by its own centroid's offset from the part's. The largest piece
+    (and ``cfg.min_points``), and no longer than ``cfg.split_extent``,
+    becomes a new part: it copies the query's type, axis, limits and class,
+    hangs from the same parent, and has the pivot moved by its own
+    centroid's offset from the part's. The largest piece
     keeps the query, its children and any smaller pieces. Returns the
     prediction with the copies appended as new queries and ``(kept, parent,
     labels)`` extended to them (the tree stays one tree: a copy is a leaf
@@ -326,6 +331,8 @@ def split_components(
         whole = points[inside].mean(0)
         for c in big[1:]:
             own = inside[piece[inside] == c]
+            if np.ptp(points[own], axis=0).max() > cfg.split_extent:
+                continue
             source.append(q)
             shift.append(points[own].mean(0) - whole)
             members.append((own, k_part))

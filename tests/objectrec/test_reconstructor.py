@@ -189,11 +189,12 @@ def _grid(centre, n=6, pitch=0.01):
     return np.stack([a.ravel(), np.zeros(a.size), b.ravel()], 1) + centre
 
 
-def _two_pieces(joint: str, second: int = 6):
+def _two_pieces(joint: str, second: int = 6, pitch: float = 0.01):
     """A base plate and two square pieces 0.3 apart, both labelled query 1
-    (``joint``); the second piece has ``second`` x ``second`` points."""
+    (``joint``); the second piece has ``second`` x ``second`` points ``pitch`` apart."""
     base = _grid((0, 0.2, 0), n=20, pitch=0.05)
-    points = np.concatenate([base, _grid((-0.15, 0, 0)), _grid((0.15, 0, 0), n=second)])
+    second = _grid((0.15 + 2.5 * (pitch - 0.01), 0, 0), n=second, pitch=pitch)
+    points = np.concatenate([base, _grid((-0.15, 0, 0)), second])
     labels = np.r_[np.zeros(len(base), int), np.ones(len(points) - len(base), int)]
     Q, M = 2, len(points)
     logits = np.zeros((Q, Q + 1))
@@ -229,11 +230,13 @@ def test_separate_pieces_of_a_part_become_parts(joint):
 
 def test_a_hinged_part_a_speck_or_splitting_off_keep_one_part():
     """A revolute part is never split (its pieces share one hinge), nor is a
-    piece under ``split`` of the largest one's points, nor anything with split 0."""
+    piece under ``split`` of the largest one's points or longer than
+    ``split_extent`` (0.2 here), nor anything with split 0."""
     cfg = ReconstructorConfig()
     for pred, parts, points, c in [
         (*_two_pieces("revolute"), cfg),
         (*_two_pieces("prismatic", second=2), cfg),
+        (*_two_pieces("prismatic", pitch=0.04), cfg),
         (*_two_pieces("prismatic"), ReconstructorConfig(split=0)),
     ]:
         new, (kept, _, labels) = split_components(pred, parts, points, JOINT_TYPES, c)
