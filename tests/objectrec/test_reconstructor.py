@@ -51,6 +51,13 @@ def _tilted(mesh: trimesh.Trimesh) -> trimesh.Trimesh:
     return m
 
 
+def _parents(obj) -> np.ndarray:
+    """Parent link index of each link (-1 for the root), in ``obj.links`` order."""
+    parent = {j.child: j.parent for j in obj.joints}
+    names = [link.name for link in obj.links]
+    return np.array([names.index(parent[n]) if n in parent else -1 for n in names])
+
+
 def _check_partition(obj, mesh):
     """Link meshes at rest are the input's faces, each exactly once, at the same place."""
     placed = link_meshes(obj)
@@ -74,9 +81,8 @@ def test_structure_in_the_input_frame(random_net, cabinet):
     mesh = _tilted(obs.mesh)
     obj = MonoArtReconstructor(random_net).reconstruct(mesh, category="StorageFurniture")
     _check_partition(obj, mesh)
-    parent = {j.child: j.parent for j in obj.joints}
+    assert is_tree(_parents(obj))
     names = [link.name for link in obj.links]
-    assert is_tree(np.array([names.index(parent[n]) if n in parent else -1 for n in names]))
     conf = obj.metadata["confidence"]
     assert set(conf) == set(names) and all(0.5 <= c <= 1 for c in conf.values())
     labels = obj.metadata["point_labels"]
@@ -193,8 +199,8 @@ def _two_pieces(joint: str, second: int = 6, pitch: float = 0.01):
     """A base plate and two square pieces 0.3 apart, both labelled query 1
     (``joint``); the second piece has ``second`` x ``second`` points ``pitch`` apart."""
     base = _grid((0, 0.2, 0), n=20, pitch=0.05)
-    second = _grid((0.15 + 2.5 * (pitch - 0.01), 0, 0), n=second, pitch=pitch)
-    points = np.concatenate([base, _grid((-0.15, 0, 0)), second])
+    far = _grid((0.15 + 2.5 * (pitch - 0.01), 0, 0), n=second, pitch=pitch)
+    points = np.concatenate([base, _grid((-0.15, 0, 0)), far])
     labels = np.r_[np.zeros(len(base), int), np.ones(len(points) - len(base), int)]
     Q, M = 2, len(points)
     logits = np.zeros((Q, Q + 1))
@@ -252,9 +258,7 @@ def test_the_split_parts_are_links_of_the_object(random_net, cabinet):
     off = MonoArtReconstructor(random_net, split=0).reconstruct(obs.mesh)
     _check_partition(on, obs.mesh)
     assert len(off.links) <= len(on.links)
-    names = [link.name for link in on.links]
-    parent = {j.child: j.parent for j in on.joints}
-    assert is_tree(np.array([names.index(parent[n]) if n in parent else -1 for n in names]))
+    assert is_tree(_parents(on))
 
 
 # --- the shipped network -----------------------------------------------------------
