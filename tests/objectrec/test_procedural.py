@@ -3,6 +3,8 @@ labelled object whose moving parts neither start inside nor open into the body."
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 import pytest
 import trimesh
@@ -245,6 +247,26 @@ def test_neighbouring_drawer_fronts_keep_a_reveal_in_the_documented_range():
 def test_some_categories_have_kinematic_depth_two():
     deep = {c for c, v in ALL if procedural.generate(c, 0, v).depth() >= 2}
     assert {"Door", "Safe", "Lamp", "Suitcase"} <= deep
+
+
+@pytest.mark.parametrize("category", procedural.CATEGORIES)
+def test_variants_that_move_differently_look_different(category):
+    """Two variants whose joint types differ never build the same geometry from one
+    seed: a network could not tell their motions apart (once true of Bottle's screw
+    and push caps)."""
+
+    def looks(obj):
+        mesh = trimesh.util.concatenate([lk.mesh for lk in obj.links if lk.mesh is not None])
+        return round(mesh.area, 6), tuple(np.round(mesh.bounds.ravel(), 5))
+
+    def moves(obj):
+        return sorted(j.type.value for j in obj.movable_joints)
+
+    for seed in range(3):
+        built = {v: procedural.generate(category, seed, v) for v in procedural.variants(category)}
+        for a, b in itertools.combinations(built, 2):
+            if moves(built[a]) != moves(built[b]):
+                assert looks(built[a]) != looks(built[b]), (a, b, seed)
 
 
 def test_training_splits_never_plan_a_held_out_variant_and_test_plans_every_variant():

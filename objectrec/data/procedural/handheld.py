@@ -61,11 +61,24 @@ def _cup(r_in: float, r_out: float, closed: float, inner: float, open_end: float
     return lathe(profile, base, axis, sections=28)
 
 
+def _domed_cup(r_in: float, r_out: float, shoulder: float, dome: float, inner: float, rim: float):
+    """A cup about +Z whose closed end is a dome ``dome`` high above its outer
+    shoulder at height ``shoulder``; inner face at ``inner``, rim at ``rim``."""
+    t = np.linspace(np.pi / 2, 0.0, 7)
+    crown = [(r_out * np.sin(a), shoulder + dome * np.cos(a)) for a in t]
+    profile = [(0, inner), (r_in, inner), (r_in, rim), (r_out, rim), *crown]  # counter-clockwise
+    return lathe(profile, sections=28)
+
+
 # --- Bottle ------------------------------------------------------------------------
 
 
 def bottle(rng: np.random.Generator, variant: str) -> Assembly:
-    """Bottles with a screw cap (slides and turns), a push-on cap or a flip-top lid."""
+    """Bottles with a screw cap (slides and turns), a push-on cap or a flip-top lid.
+
+    The screw cap is short and flat-topped, the push-on cap domed, so that the
+    two joints they carry can be told apart from the geometry alone.
+    """
     r = rng.uniform(0.025, 0.05)
     h = r * rng.uniform(2.5, 5.5)
     rn = r * rng.uniform(0.3, 0.55)  # neck
@@ -80,7 +93,13 @@ def bottle(rng: np.random.Generator, variant: str) -> Assembly:
     skirt = min(0.85 * neck, rng.uniform(0.01, 0.022))
     rc = rn + _CLEAR + wall
     cap_top = top + _CLEAR + rng.uniform(0.002, 0.004)
-    cap = _cup(rn + _CLEAR, rc, cap_top, top + _CLEAR, top - skirt, (0, 0, 0), Z)
+    if variant == "push_cap":  # a smooth domed overcap, told apart from a flat screw cap
+        cap = _domed_cup(rn + _CLEAR, rc, cap_top, rc * rng.uniform(0.45, 0.9), top + _CLEAR,
+                         top - skirt)  # fmt: skip
+    else:
+        if variant == "screw_cap":  # short, as a threaded cap is
+            skirt = min(0.85 * neck, rng.uniform(0.007, 0.014))
+        cap = _cup(rn + _CLEAR, rc, cap_top, top + _CLEAR, top - skirt, (0, 0, 0), Z)
     lift = float(skirt + rng.uniform(0.01, 0.04))
     if variant == "screw_cap":  # as PartNet-Mobility's: slide to a helper, turn about it
         asm.add("cap_lift", "helper", [], parent="body", joint=JointType.PRISMATIC,
