@@ -303,7 +303,11 @@ def split_components(
     next to its source).
     """
     kept, parent, labels = parts
-    if cfg.split <= 0 or len(points) < 2:
+    candidates = [
+        (k_part, q) for k_part, q in enumerate(kept)
+        if parent[k_part] >= 0 and JointType(joint_types[int(pred.joint_type[q])]) in SPLIT_TYPES
+    ]  # fmt: skip
+    if cfg.split <= 0 or len(points) < 2 or not candidates:
         return pred, parts
     k = min(cfg.split_neighbours, len(points) - 1)
     dist, nearest = cKDTree(points).query(points, k=k + 1)
@@ -314,9 +318,7 @@ def split_components(
     near = dist[:, 1:].ravel() <= 2 * np.median(dist[:, -1])
     i, j = i[near], j[near]
     source, shift, members = [], [], []
-    for k_part, q in enumerate(kept):
-        if parent[k_part] < 0 or JointType(joint_types[int(pred.joint_type[q])]) not in SPLIT_TYPES:
-            continue
+    for k_part, q in candidates:
         # the part and what hangs from it move as one: a caster's two fork
         # prongs are one piece through the wheel between them
         moving = np.isin(labels, _subtree(parent, k_part))

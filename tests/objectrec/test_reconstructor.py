@@ -237,7 +237,7 @@ def test_separate_pieces_of_a_part_become_parts(joint):
 def test_a_hinged_part_a_speck_or_splitting_off_keep_one_part():
     """A revolute part is never split (its pieces share one hinge), nor is a
     piece under ``split`` of the largest one's points or longer than
-    ``split_extent`` (0.2 here), nor anything with split 0."""
+    ``split_extent`` (the piece is 0.2 long here), nor anything with split 0."""
     cfg = ReconstructorConfig()
     for pred, parts, points, c in [
         (*_two_pieces("revolute"), cfg),

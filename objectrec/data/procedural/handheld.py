@@ -93,12 +93,12 @@ def bottle(rng: np.random.Generator, variant: str) -> Assembly:
     skirt = min(0.85 * neck, rng.uniform(0.01, 0.022))
     rc = rn + _CLEAR + wall
     cap_top = top + _CLEAR + rng.uniform(0.002, 0.004)
+    if variant == "screw_cap":  # short, as a threaded cap is
+        skirt = min(0.85 * neck, rng.uniform(0.007, 0.014))
     if variant == "push_cap":  # a smooth domed overcap, told apart from a flat screw cap
         cap = _domed_cup(rn + _CLEAR, rc, cap_top, rc * rng.uniform(0.45, 0.9), top + _CLEAR,
                          top - skirt)  # fmt: skip
     else:
-        if variant == "screw_cap":  # short, as a threaded cap is
-            skirt = min(0.85 * neck, rng.uniform(0.007, 0.014))
         cap = _cup(rn + _CLEAR, rc, cap_top, top + _CLEAR, top - skirt, (0, 0, 0), Z)
     lift = float(skirt + rng.uniform(0.01, 0.04))
     if variant == "screw_cap":  # as PartNet-Mobility's: slide to a helper, turn about it
