@@ -77,15 +77,50 @@ def load_weights(model: MonoArtNet, folder: str | Path, *, partial: bool = False
     ``partial``: parameters the file lacks keep their values (a warm start
     into a network with a branch the checkpoint was trained without); a
     tensor of the file the network has no place for is an error either way.
+
+    A partial load also deepens the decoder: a checkpoint with fewer refinement
+    blocks than ``model`` keeps its first blocks in place and its last block
+    last, and the blocks inserted before it start as the identity
+    (:meth:`RefinementBlock.pass_through`, their part-class head copied from the
+    block before them; the checkpoint's last block for a first block), so the
+    deeper network computes what the checkpoint did.
     """
     weights = Path(folder) / "model.safetensors"
     if not weights.exists():
         raise CheckpointError(f"{weights}: no such file")
+    state = load_file(str(weights), device="cpu")
+    have, want = _decoder_depth(state), len(model.decoder.blocks)
+    inserted = range(have - 1, want - 1) if partial and 0 < have < want else range(0)
+    if inserted:
+        state = {_move_block(k, have - 1, want - 1): v for k, v in state.items()}
     try:
-        result = model.load_state_dict(load_file(str(weights), device="cpu"), strict=not partial)
+        result = model.load_state_dict(state, strict=not partial)
     except RuntimeError as e:
         raise CheckpointError(f"{weights}: does not fit the config ({e})") from e
     if result.unexpected_keys:
         unexpected = ", ".join(result.unexpected_keys)
         raise CheckpointError(f"{weights}: weights the network has no place for: {unexpected}")
+    blocks = model.decoder.blocks
+    for i in inserted:
+        block, before = blocks[i], blocks[i - 1]
+        block.pass_through()
+        block.norm_cls.load_state_dict(before.norm_cls.state_dict())
+        block.to_text.load_state_dict(before.to_text.state_dict())
+        with torch.no_grad():
+            block.logit_scale.copy_(before.logit_scale)
     return list(result.missing_keys)
+
+
+_BLOCK = "decoder.blocks."
+
+
+def _decoder_depth(state: dict[str, torch.Tensor]) -> int:
+    """The number of refinement blocks a state dict holds."""
+    found = {int(k[len(_BLOCK) :].split(".", 1)[0]) for k in state if k.startswith(_BLOCK)}
+    return max(found) + 1 if found else 0
+
+
+def _move_block(key: str, old: int, new: int) -> str:
+    """``key`` renamed from refinement block ``old`` to block ``new`` (others unchanged)."""
+    prefix = f"{_BLOCK}{old}."
+    return f"{_BLOCK}{new}.{key[len(prefix) :]}" if key.startswith(prefix) else key

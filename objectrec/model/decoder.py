@@ -93,6 +93,15 @@ class RefinementBlock(nn.Module):
         self.from_text = nn.Linear(cfg.text_dim, d)
         self.logit_scale = nn.Parameter(torch.tensor(math.log(10.0)))
 
+    def pass_through(self) -> None:
+        """Zero the last projection of every residual branch, so that the block
+        returns (Q_c, Q_p) unchanged: a block inserted into a trained decoder
+        starts as the identity and the network's outputs stay the same."""
+        branches = (self.self_attn.out, self.cross_attn.out, self.ffn[-1], self.delta_p[-1])
+        for layer in (*branches, self.from_text):
+            nn.init.zeros_(layer.weight)
+            nn.init.zeros_(layer.bias)
+
     def forward(self, qc, qp, h_keys, h, pos_enc, prototypes):
         pe = pos_enc(qp)
         x = self.norm_self(qc)

@@ -36,7 +36,11 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--batch-size", type=int, default=4)
     p.add_argument("--points", type=int, default=2048, help="points per object per step")
     p.add_argument("--queries", type=int, default=ModelConfig.queries)
-    p.add_argument("--decoder-layers", type=int, default=ModelConfig.decoder_layers)
+    p.add_argument(
+        "--decoder-layers", type=int, default=None,
+        help=f"refinement blocks L (default: {ModelConfig.decoder_layers}, or --init's; more than "
+        "--init's deepens its decoder, the new blocks starting as the identity)",
+    )  # fmt: skip
     p.add_argument("--triplane", type=int, default=ModelConfig.triplane)
     p.add_argument("--d2", type=int, default=ModelConfig.d2)
     p.add_argument(
@@ -66,8 +70,8 @@ def _parser() -> argparse.ArgumentParser:
     )  # fmt: skip
     p.add_argument(
         "--init", metavar="CHECKPOINT",
-        help="warm start: the network is the checkpoint's (plus --local-k, --position-bands), "
-        "its weights loaded",
+        help="warm start: the network is the checkpoint's (plus --local-k, --position-bands, "
+        "--decoder-layers), its weights loaded",
     )  # fmt: skip
     p.add_argument("--resume", action="store_true", help="continue from OUT/last")
     p.add_argument("-v", "--verbose", action="store_true")
@@ -114,10 +118,20 @@ def main(argv: list[str] | None = None) -> int:
         )  # fmt: skip
         if args.init:
             model_cfg = ModelConfig.from_dict(read_config(args.init)["model"])
+            if args.decoder_layers is not None:
+                if args.decoder_layers < model_cfg.decoder_layers:
+                    raise ValueError(
+                        f"--decoder-layers {args.decoder_layers}: fewer than the "
+                        f"{model_cfg.decoder_layers} of --init {args.init} (a decoder only deepens)"
+                    )
+                model_cfg = replace(model_cfg, decoder_layers=args.decoder_layers)
         else:
             model_cfg = ModelConfig(
-                queries=args.queries, decoder_layers=args.decoder_layers,
-                triplane=args.triplane, d2=args.d2,
+                queries=args.queries, triplane=args.triplane, d2=args.d2,
+                decoder_layers=(
+                    ModelConfig.decoder_layers if args.decoder_layers is None
+                    else args.decoder_layers
+                ),
             )  # fmt: skip
         if args.local_k is not None:
             model_cfg = replace(model_cfg, local_k=args.local_k)

@@ -125,6 +125,40 @@ def test_position_term_warm_starts_from_a_network_without_it():
         replace(TINY, position_bands=-1)
 
 
+def test_warm_start_deepens_the_decoder(tmp_path):
+    """A checkpoint with L blocks loads into a network with more: its last block
+    stays last, the inserted ones start as the identity, and every output is the
+    same until they train; a network with fewer blocks is refused."""
+    from dataclasses import replace
+
+    from objectrec.model.checkpoint import load_weights
+
+    torch.manual_seed(0)
+    shallow = build_model(TINY).eval()
+    save_checkpoint(tmp_path, shallow)
+    deep = build_model(replace(TINY, decoder_layers=4)).eval()
+    new = load_weights(deep, tmp_path, partial=True)
+    assert new and {k.split(".")[2] for k in new} == {"1", "2"}  # the two inserted blocks
+    torch.testing.assert_close(
+        deep.decoder.blocks[3].to_text.weight, shallow.decoder.blocks[1].to_text.weight
+    )
+    p, n = _points(B=1)
+    a, b = shallow(p, n), deep(p, n)
+    for field in ("masks", "confidence", "type_logits", "axis", "pivot", "limits", "part_logits"):
+        torch.testing.assert_close(getattr(a, field), getattr(b, field), msg=field)
+    finite = torch.isfinite(a.parent_logits)
+    torch.testing.assert_close(a.parent_logits[finite], b.parent_logits[finite])
+    assert len(b.aux_part_logits) == 3
+    # the inserted blocks are trainable: a nudge to one of them changes the result
+    with torch.no_grad():
+        deep.decoder.blocks[1].ffn[-1].weight.normal_()
+    assert not torch.allclose(a.masks, deep(p, n).masks)
+    with pytest.raises(CheckpointError, match="no place for"):
+        load_weights(build_model(replace(TINY, decoder_layers=1)), tmp_path, partial=True)
+    with pytest.raises(CheckpointError, match="does not fit"):
+        load_weights(build_model(replace(TINY, decoder_layers=4)), tmp_path)
+
+
 def test_latent_plugs_in():
     """A voxel latent from elsewhere (TRELLIS) replaces the encoder's."""
     torch.manual_seed(0)

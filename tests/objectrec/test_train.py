@@ -377,3 +377,17 @@ def test_cli_warm_start_adds_the_local_branch_and_the_position_term(shards, tmp_
     assert read_config(second / "final")["init"] == str(first / "final")
     assert after.reasoner.local is not None and before.reasoner.local is None
     assert main([*args, "--out", str(tmp_path / "x"), "--init", str(tmp_path / "none")]) == 2
+
+
+def test_cli_warm_start_deepens_the_decoder(shards, tmp_path):
+    from objectrec.model import load_checkpoint
+
+    first = tmp_path / "first"
+    args = ["--data", str(shards), "--batch-size", "2", "--points", "256", "--steps", "0,0,1,0"]
+    tiny = ["--queries", "4", "--d2", "32", "--triplane", "8", "--decoder-layers", "2"]
+    assert main([*args, *tiny, "--out", str(first)]) == 0
+    deep = tmp_path / "deep"
+    init = ["--init", str(first / "final")]
+    assert main([*args, *init, "--decoder-layers", "3", "--out", str(deep)]) == 0
+    assert load_checkpoint(deep / "final").cfg.decoder_layers == 3
+    assert main([*args, *init, "--decoder-layers", "1", "--out", str(tmp_path / "x")]) == 2
