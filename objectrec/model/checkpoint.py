@@ -89,8 +89,8 @@ def load_weights(model: MonoArtNet, folder: str | Path, *, partial: bool = False
     if not weights.exists():
         raise CheckpointError(f"{weights}: no such file")
     state = load_file(str(weights), device="cpu")
-    have, want = _decoder_depth(state), len(model.decoder.blocks)
-    inserted = range(have - 1, want - 1) if partial and 0 < have < want else range(0)
+    have, want = (_decoder_depth(state) if partial else 0), len(model.decoder.blocks)
+    inserted = range(have - 1, want - 1) if 0 < have < want else range(0)
     if inserted:
         state = {_move_block(k, have - 1, want - 1): v for k, v in state.items()}
     try:

@@ -118,21 +118,15 @@ def main(argv: list[str] | None = None) -> int:
         )  # fmt: skip
         if args.init:
             model_cfg = ModelConfig.from_dict(read_config(args.init)["model"])
-            if args.decoder_layers is not None:
-                if args.decoder_layers < model_cfg.decoder_layers:
-                    raise ValueError(
-                        f"--decoder-layers {args.decoder_layers}: fewer than the "
-                        f"{model_cfg.decoder_layers} of --init {args.init} (a decoder only deepens)"
-                    )
-                model_cfg = replace(model_cfg, decoder_layers=args.decoder_layers)
+            if args.decoder_layers is not None and args.decoder_layers < model_cfg.decoder_layers:
+                raise ValueError(
+                    f"--decoder-layers {args.decoder_layers}: fewer than the "
+                    f"{model_cfg.decoder_layers} of --init {args.init} (a decoder only deepens)"
+                )
         else:
-            model_cfg = ModelConfig(
-                queries=args.queries, triplane=args.triplane, d2=args.d2,
-                decoder_layers=(
-                    ModelConfig.decoder_layers if args.decoder_layers is None
-                    else args.decoder_layers
-                ),
-            )  # fmt: skip
+            model_cfg = ModelConfig(queries=args.queries, triplane=args.triplane, d2=args.d2)
+        if args.decoder_layers is not None:
+            model_cfg = replace(model_cfg, decoder_layers=args.decoder_layers)
         if args.local_k is not None:
             model_cfg = replace(model_cfg, local_k=args.local_k)
         if args.position_bands is not None:
