@@ -11,8 +11,12 @@ with state ``k`` of the truth, and the distances averaged over states.
 A limited joint travels from the limit nearer its rest state (``q = 0``, the
 observed state) to the other one, so state 0 is as close to the observation as
 the range allows and a door opens away from it, whichever sign its axis has.
-A range centred on the rest state (``lower = -upper``) travels towards
-positive motion about the *canonical* axis (its largest component positive).
+A range centred on the rest state travels towards positive motion about the
+*canonical* axis (its largest component positive); a range counts as centred
+when its nearer limit is at least :data:`CENTRED` of the other's distance
+from rest, so that a predicted (-1.21, 1.19) and (-1.19, 1.21), the same
+joint as a true (-1.2, 1.2), travel the same way as the truth does (with an
+exact test they went opposite ways, on a 0.01 rad difference).
 Either way a joint described with its axis and its limits negated (the same
 physical joint) moves through the same poses in the same order, so the scores
 do not depend on the sign of an axis; a continuous joint turns positively about
@@ -70,6 +74,11 @@ __all__ = [
 ]
 
 
+CENTRED = 0.5
+"""A range whose nearer limit is at least this share of the other's distance
+from rest is centred (see the module doc)."""
+
+
 def motion_states(obj: ArticulatedObject, n_states: int = 6) -> list[dict[str, float]]:
     """``n_states`` configurations evenly spread along ``obj``'s motion range (see module doc)."""
     if n_states < 1:
@@ -82,7 +91,7 @@ def motion_states(obj: ArticulatedObject, n_states: int = 6) -> list[dict[str, f
             paths[joint.name] = (None, None, sign)
             continue
         lo, hi = (float(v) for v in joint.limits)
-        if math.isclose(abs(lo), abs(hi), rel_tol=1e-9, abs_tol=1e-12):
+        if min(abs(lo), abs(hi)) >= CENTRED * max(abs(lo), abs(hi)):
             start, end = (lo, hi) if sign > 0 else (hi, lo)
         else:
             start, end = (lo, hi) if abs(lo) < abs(hi) else (hi, lo)

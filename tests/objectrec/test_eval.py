@@ -265,6 +265,11 @@ def test_motion_states_span_each_range():
     assert along(limits=(-1.0, 1.0), axis=(1.0, 0.0, 0.0)) == pytest.approx(
         np.linspace(-1.0, 1.0, 6)
     )
+    # nearly centred ranges of the same joint travel the same way as the centred one
+    assert along(limits=(-1.21, 1.19)) == pytest.approx(np.linspace(1.19, -1.21, 6))
+    assert along(limits=(-1.19, 1.21)) == pytest.approx(np.linspace(1.21, -1.19, 6))
+    assert along(limits=(-1.1, 2.1)) == pytest.approx(np.linspace(2.1, -1.1, 6))
+    assert along(limits=(-1.0, 2.1)) == pytest.approx(np.linspace(-1.0, 2.1, 6))
     turn = [2 * math.pi * k / 6 for k in range(6)]
     assert along(type=JointType.CONTINUOUS, limits=None) == pytest.approx([-t for t in turn])
     assert along(type=JointType.CONTINUOUS, limits=None, axis=(1.0, 0.0, 0.0)) == pytest.approx(
