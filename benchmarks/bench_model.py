@@ -20,10 +20,12 @@ import sys
 import time
 
 CASES = (
-    "forward fp32", "forward bf16", "forward fp32 M/2", "reconstruct fp32", "reconstruct bf16",
-    "reconstruct no split",
+    "forward fp32", "forward bf16", "forward fp32 M/2", "forward mirror", "reconstruct fp32",
+    "reconstruct bf16", "reconstruct no split", "reconstruct mirror",
 )  # fmt: skip
-"""``reconstruct no split`` is fp32 with ``split=0``: the cost of one part per piece."""
+"""``reconstruct no split`` is fp32 with ``split=0``: the cost of one part per piece.
+``mirror`` cases are fp32 with the mirror ensemble (``mirror=True``): the object and
+its mirror image through the network in one batch of two, and the merge."""
 
 
 def _rss_mib() -> float:
@@ -36,6 +38,7 @@ def _run_case(case: str, checkpoint: str | None, points: int, threads: int, reps
     from objectrec.data import procedural
     from objectrec.data.observation import ObservationConfig, observe
     from objectrec.model.reconstructor import (
+        MirrorConfig,
         MonoArtReconstructor,
         ReconstructorConfig,
         canonical_frame,
@@ -49,14 +52,16 @@ def _run_case(case: str, checkpoint: str | None, points: int, threads: int, reps
     amp = "bf16" in case
     m = points // 2 if "M/2" in case else points
     split = 0.0 if "no split" in case else ReconstructorConfig.split
-    rec = MonoArtReconstructor(checkpoint, ReconstructorConfig(points=m, amp=amp, split=split))
+    mirror = "mirror" in case
+    settings = ReconstructorConfig(points=m, amp=amp, split=split, mirror=mirror)
+    rec = MonoArtReconstructor(checkpoint, settings)
     frame = canonical_frame(mesh)
     p, n, _ = sample_surface(mesh, m, 0, rec.model.cfg.crease_share)
     p = frame.forward(p)
     if case.startswith("forward"):
 
         def work():
-            predict(rec.model, p, n, amp)
+            predict(rec.model, p, n, amp, MirrorConfig() if mirror else None)
     else:
 
         def work():

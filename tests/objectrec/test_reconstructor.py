@@ -2,18 +2,26 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 import torch
 import trimesh
+from scipy.optimize import linear_sum_assignment
 
 from assetio import JointType, link_meshes
 from objectrec import ReconstructionError, Reconstructor, ReconstructorProtocol
 from objectrec.model import DEFAULT_CHECKPOINT, ModelConfig, build_model, is_tree, save_checkpoint
 from objectrec.model.reconstructor import (
+    MIRROR,
+    MirrorConfig,
     MonoArtReconstructor,
     Prediction,
     ReconstructorConfig,
+    _View,
+    match_views,
+    merge_mirrored,
     split_components,
 )
 
@@ -156,10 +164,26 @@ def test_the_threshold_comes_with_the_checkpoint(random_net, cabinet, tmp_path):
         MonoArtReconstructor(bad)
 
 
-def test_the_shipped_checkpoint_records_its_threshold():
-    from objectrec.model.reconstructor import checkpoint_confidence
+def test_the_mirror_ensemble_comes_with_the_checkpoint(random_net, tmp_path):
+    """Not given: on if the checkpoint records it, else off; given: it wins;
+    a recorded value that is not a boolean is a CheckpointError naming the file."""
+    from objectrec.model import CheckpointError, load_checkpoint
+
+    assert MonoArtReconstructor(random_net).config.mirror is False
+    model = load_checkpoint(random_net)
+    on = save_checkpoint(tmp_path / "on", model, {"reconstructor": {"mirror": True}})
+    assert MonoArtReconstructor(on).config.mirror is True
+    assert MonoArtReconstructor(on, mirror=False).config.mirror is False
+    bad = save_checkpoint(tmp_path / "bad", model, {"reconstructor": {"mirror": "yes"}})
+    with pytest.raises(CheckpointError, match=r"bad/config\.json: reconstructor\.mirror"):
+        MonoArtReconstructor(bad)
+
+
+def test_the_shipped_checkpoint_records_its_settings():
+    from objectrec.model.reconstructor import checkpoint_confidence, checkpoint_mirror
 
     assert 0 < checkpoint_confidence(DEFAULT_CHECKPOINT) <= 0.5
+    assert checkpoint_mirror(DEFAULT_CHECKPOINT) is True
 
 
 @pytest.mark.parametrize(
@@ -286,3 +310,125 @@ def test_shipped_network_recovers_the_parts():
     assert m.miou >= 0.7, m
     assert m.type_acc == 1.0, m
     assert m.axis_err <= 0.2 and m.pivot_err <= 0.1, m
+
+
+# --- the mirror ensemble -----------------------------------------------------------
+
+ANGULAR = np.array([False, True, False, True])  # fixed, revolute, prismatic, continuous
+
+
+def _random_view(rng, Q=5, M=40, T=4, C=3, K=2):
+    axis = rng.normal(size=(Q, 3))
+    lo = -rng.uniform(0, 1, Q)
+    return _View(
+        masks=rng.normal(size=(Q, M)) * 4,
+        confidence=rng.uniform(size=Q),
+        type_logprob=np.log(rng.dirichlet(np.ones(T), Q)),
+        axis=axis / np.linalg.norm(axis, axis=1, keepdims=True),
+        pivot=rng.normal(size=(Q, 3)),
+        limits=np.stack([lo, lo + rng.uniform(0.5, 2, Q)], axis=1),
+        part_logprob=np.log(rng.dirichlet(np.ones(C), Q)),
+        parent_logprob=np.log(rng.dirichlet(np.ones(Q + 1), Q)),
+        centroids=rng.normal(size=(Q, 3)),
+        category_logprob=np.log(rng.dirichlet(np.ones(K))),
+    )
+
+
+def _mirrored(a: _View, perm: np.ndarray, reverse: np.ndarray) -> _View:
+    """What a mirror-equivariant network predicts for the mirror image: ``a``'s
+    query i as query ``perm[i]``, axes mirrored (pseudo-vectors for angular
+    types), and the queries in ``reverse`` with their axis and limits reversed."""
+    Q = len(perm)
+    angular = ANGULAR[a.type_logprob.argmax(-1)]
+    axis = a.axis * MIRROR
+    axis[angular] *= -1
+    limits = a.limits.copy()
+    axis[reverse] *= -1
+    limits[reverse] = -limits[reverse][:, ::-1]
+
+    def put(x):
+        out = np.empty_like(x)
+        out[perm] = x
+        return out
+
+    parent = np.empty_like(a.parent_logprob)
+    parent[np.ix_(perm, np.concatenate([perm, [Q]]))] = a.parent_logprob
+    return _View(
+        masks=put(a.masks), confidence=put(a.confidence), type_logprob=put(a.type_logprob),
+        axis=put(axis), pivot=put(a.pivot * MIRROR), limits=put(limits),
+        part_logprob=put(a.part_logprob), parent_logprob=parent,
+        centroids=put(a.centroids * MIRROR), category_logprob=a.category_logprob,
+    )  # fmt: skip
+
+
+def test_the_mirror_ensemble_maps_the_mirror_image_back():
+    """The mirror image's prediction, in another query order and with some axes
+    reversed, matched and mapped back, averages with the original to itself."""
+    rng = np.random.default_rng(3)
+    a = _random_view(rng)
+    perm = rng.permutation(5)
+    b = _mirrored(a, perm, reverse=np.array([True, False, True, False, False]))
+    np.testing.assert_array_equal(match_views(a, b)[0], perm)
+    merged = merge_mirrored(a, b, ANGULAR)
+    for field in dataclasses.fields(_View):
+        np.testing.assert_allclose(
+            getattr(merged, field.name), getattr(a, field.name), atol=1e-12, err_msg=field.name
+        )
+
+
+def _turned(v: np.ndarray, angle: float) -> np.ndarray:
+    """``v`` (unit) turned by ``angle`` towards a direction perpendicular to it."""
+    perp = np.cross(v, [0.3, 0.5, 0.8])
+    perp /= np.linalg.norm(perp)
+    return np.cos(angle) * v + np.sin(angle) * perp
+
+
+def test_the_mirror_ensemble_averages_where_the_views_agree():
+    """Where the two views differ a little, the merge is their mean (a prismatic
+    axis mirrored as a vector, a revolute one as a pseudo-vector, the pivot
+    mirrored); where they differ a lot, the unmirrored view is kept."""
+    rng = np.random.default_rng(4)
+    a = _random_view(rng, Q=2)
+    a = dataclasses.replace(
+        a, type_logprob=np.log(np.array([[0.1, 0.1, 0.7, 0.1], [0.1, 0.7, 0.1, 0.1]]))
+    )
+    b = _mirrored(a, np.array([0, 1]), reverse=np.zeros(2, bool))
+    axis = np.stack([_turned(b.axis[0], 0.1), _turned(b.axis[1], 0.5)])
+    pivot = b.pivot + np.array([[0.04, 0.0, 0.0], [0.2, 0.0, 0.0]])
+    b = dataclasses.replace(b, axis=axis, pivot=pivot)
+    merged = merge_mirrored(a, b, ANGULAR)
+    back = axis[0] * MIRROR  # prismatic: a vector
+    np.testing.assert_allclose(
+        merged.axis[0], (a.axis[0] + back) / np.linalg.norm(a.axis[0] + back), atol=1e-12
+    )
+    np.testing.assert_allclose(merged.pivot[0], a.pivot[0] - [0.02, 0, 0], atol=1e-12)
+    np.testing.assert_allclose(merged.axis[1], a.axis[1], atol=1e-12)
+    np.testing.assert_allclose(merged.pivot[1], a.pivot[1], atol=1e-12)
+    far = dataclasses.replace(b, masks=-b.masks)  # no mask in common: a is kept whole
+    np.testing.assert_allclose(merge_mirrored(a, far, ANGULAR).masks, a.masks)
+    np.testing.assert_allclose(merge_mirrored(a, far, ANGULAR).confidence, a.confidence)
+
+
+def test_the_mirror_ensemble_does_not_depend_on_the_side(random_net, cabinet):
+    """With ``mirror``, the prediction for the mirror image is the mirror of the
+    prediction (queries in another order): the same masks, types and
+    confidences, mirrored pivots and axes (up to sign)."""
+    from objectrec.model import load_checkpoint
+    from objectrec.model.reconstructor import predict, sample_surface
+
+    _, obs = cabinet
+    model = load_checkpoint(random_net)
+    points, normals, _ = sample_surface(obs.mesh, 512, seed=0)
+    points = points - obs.mesh.bounds.mean(0)
+    every = MirrorConfig(dice=0.0, axis=np.pi, pivot=np.inf, limits=0.0)  # every pair averaged
+    one = predict(model, points, normals, mirror=every)
+    two = predict(model, points * MIRROR, normals * MIRROR, mirror=every)
+    plain = predict(model, points, normals)
+    assert not np.allclose(one.masks, plain.masks, atol=1e-3)
+    order = linear_sum_assignment(-(one.masks @ two.masks.T))[1]
+    np.testing.assert_allclose(two.masks[order], one.masks, atol=1e-4)
+    np.testing.assert_allclose(two.confidence[order], one.confidence, atol=1e-5)
+    np.testing.assert_array_equal(two.joint_type[order], one.joint_type)
+    np.testing.assert_allclose(two.pivot[order] * MIRROR, one.pivot, atol=1e-4)
+    cos = np.abs((two.axis[order] * MIRROR * one.axis).sum(-1))
+    np.testing.assert_allclose(cos, 1.0, atol=1e-4)
