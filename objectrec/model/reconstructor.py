@@ -606,12 +606,10 @@ def checkpoint_confidence(folder: str | Path) -> float:
     part, so the threshold that keeps the right parts belongs to the network
     and is chosen on held-out data when it is trained.
     """
-    value = _recorded(folder, "confidence", PAPER_CONFIDENCE)
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not 0 <= value <= 1:
-        raise CheckpointError(
-            f"{Path(folder) / 'config.json'}: reconstructor.confidence must be in [0, 1], "
-            f"got {value!r}"
-        )
+    value = _recorded(
+        folder, "confidence", PAPER_CONFIDENCE, "in [0, 1]",
+        lambda v: not isinstance(v, bool) and isinstance(v, (int, float)) and 0 <= v <= 1,
+    )  # fmt: skip
     return float(value)
 
 
@@ -621,18 +619,17 @@ def checkpoint_mirror(folder: str | Path) -> bool:
     Only a network trained on mirrored objects predicts the same parts for an
     object and its mirror image, so this too belongs to the checkpoint.
     """
-    value = _recorded(folder, "mirror", False)
-    if not isinstance(value, bool):
-        raise CheckpointError(
-            f"{Path(folder) / 'config.json'}: reconstructor.mirror must be true or false, "
-            f"got {value!r}"
-        )
+    return _recorded(folder, "mirror", False, "true or false", lambda v: isinstance(v, bool))
+
+
+def _recorded(folder: str | Path, key: str, default, expected: str, valid):
+    """``config.json``'s ``reconstructor.<key>`` (``default`` if absent); a
+    :class:`CheckpointError` naming the file if ``valid`` refuses it."""
+    value = read_config(folder).get("reconstructor", {}).get(key, default)
+    if not valid(value):
+        path = Path(folder) / "config.json"
+        raise CheckpointError(f"{path}: reconstructor.{key} must be {expected}, got {value!r}")
     return value
-
-
-def _recorded(folder: str | Path, key: str, default):
-    """``config.json``'s ``reconstructor.<key>``, ``default`` if absent."""
-    return read_config(folder).get("reconstructor", {}).get(key, default)
 
 
 class MonoArtReconstructor:
