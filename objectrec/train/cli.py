@@ -54,6 +54,10 @@ def _parser() -> argparse.ArgumentParser:
         "--roll", type=float, default=0.0,
         help="probability of turning an object a quarter turn about its front axis (y)",
     )  # fmt: skip
+    p.add_argument(
+        "--stretch", type=float, default=0.0,
+        help="largest relative stretch of an object along each axis (0.2: factors in [1/1.2, 1.2])",
+    )  # fmt: skip
     p.add_argument("--checkpoint-every", type=int, default=200)
     p.add_argument("--device", default="cpu")
     p.add_argument("--threads", type=int, default=0, help="torch CPU threads (0: default)")
@@ -114,7 +118,7 @@ def main(argv: list[str] | None = None) -> int:
             data=tuple(args.data), out=args.out, stages=_stages(args), batch_size=args.batch_size,
             points=args.points, checkpoint_every=args.checkpoint_every, device=args.device,
             amp=args.amp, threads=args.threads, seed=args.seed, match_score=args.match_score,
-            roll=args.roll,
+            roll=args.roll, stretch=args.stretch,
         )  # fmt: skip
         if args.init:
             model_cfg = ModelConfig.from_dict(read_config(args.init)["model"])

@@ -136,6 +136,10 @@ class TrainConfig:
     """Probability of turning an object a quarter turn about its front axis (y),
     joints with it (:func:`objectrec.train.targets.roll_y`): side hinges become
     top and bottom ones, so motion is read from geometry, not from which way is up."""
+    stretch: float = 0.0
+    """Largest relative stretch S of an object along each axis: factors drawn
+    log-uniformly from [1 / (1 + S), 1 + S], one per axis, joints with them
+    (:func:`objectrec.train.targets.stretch_xyz`); 0: off."""
     checkpoint_every: int = 200
     """Steps between checkpoints (and at the end of every stage)."""
     log_every: int = 10
@@ -157,6 +161,8 @@ class TrainConfig:
             raise ValueError("TrainConfig: batch_size and points must be > 0")
         if not 0.0 <= self.roll <= 1.0:
             raise ValueError(f"TrainConfig: roll must be in [0, 1], got {self.roll}")
+        if not self.stretch >= 0.0:
+            raise ValueError(f"TrainConfig: stretch must be >= 0, got {self.stretch}")
 
     @property
     def total_steps(self) -> int:

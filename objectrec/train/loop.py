@@ -187,6 +187,7 @@ def train(
         model_cfg.categories,
         seed=cfg.seed + start_step,
         roll=cfg.roll,
+        stretch=cfg.stretch,
     )
     generator = torch.Generator().manual_seed(cfg.seed * 1000 + start_stage * 100 + start_step)
     loader = DataLoader(

@@ -15,10 +15,12 @@ from typing import Any
 
 import numpy as np
 import torch
+import torch.nn.functional as F
 from torch.utils.data import Dataset
 
 __all__ = [
     "Batch", "PartTargets", "TrainingSet", "collate_parts", "flip_x", "rigid_parts", "roll_y",
+    "stretch_xyz",
 ]  # fmt: skip
 
 _FIXED, _REVOLUTE, _PRISMATIC, _CONTINUOUS = range(4)
@@ -144,22 +146,56 @@ def roll_y(points, normals, parts: PartTargets, quarters: int):
     return points @ R.T, normals @ R.T, rolled
 
 
+def stretch_xyz(points, normals, parts: PartTargets, factors, extent):
+    """Scale an object by ``factors`` (3,) along x, y and z, then back to longest side 1.
+
+    ``extent`` (3,) is the object's size before (its canonical bounding box,
+    centred on the origin, so the scaling keeps it centred). Normals map by
+    the inverse transpose; a prismatic axis is a direction, ``S a``; an
+    angular axis is a pseudo-vector, ``S⁻¹ a`` up to length (exact for axes
+    along x, y or z, which the generators' are); pivots scale with the points
+    and prismatic limits with the length of ``S a``; angles stay. The same
+    proportions of a part then belong to other shapes of the whole, so a
+    stretched kettle's lid still lifts off and its motion has to be read from
+    the lid, not from the kettle's outline.
+    """
+    f = torch.as_tensor(factors, dtype=points.dtype)
+    scale = 1.0 / float((torch.as_tensor(extent, dtype=points.dtype) * f).max())
+    angular = (parts.joint_type == _REVOLUTE) | (parts.joint_type == _CONTINUOUS)
+    stretched = parts.axis * f
+    length = stretched.norm(dim=-1).clamp_min(1e-12)
+    axis = torch.where(
+        angular[:, None], F.normalize(parts.axis / f, dim=-1), stretched / length[:, None]
+    )
+    limits = torch.where(angular[:, None], parts.limits, parts.limits * (length * scale)[:, None])
+    moved = PartTargets(
+        parts.masks, parts.parent, parts.joint_type, axis, parts.pivot * f * scale, limits,
+        parts.part_class,
+    )  # fmt: skip
+    return points * f * scale, F.normalize(normals / f, dim=-1), moved
+
+
 class TrainingSet(Dataset):
     """A :class:`~objectrec.data.dataset.ShardDataset` as training examples.
 
     Each item: (points (M, 3), normals (M, 3), labels (M,), category index,
     :class:`PartTargets`), with ``points`` drawn at random from the item's
-    points, with ``flip``, a random mirror in x and, with probability ``roll``,
+    points, with ``flip``, a random mirror in x, with ``stretch`` S > 0 a
+    scaling along each axis by its own factor drawn log-uniformly from
+    [1 / (1 + S), 1 + S] (:func:`stretch_xyz`) and, with probability ``roll``,
     a quarter turn either way about y (:func:`roll_y`).
     """
 
     def __init__(
         self, shards, points: int, flip: bool, categories: Sequence[str], seed: int = 0,
-        roll: float = 0.0,
+        roll: float = 0.0, stretch: float = 0.0,
     ):  # fmt: skip
         if not 0.0 <= roll <= 1.0:
             raise ValueError(f"TrainingSet: roll must be a probability in [0, 1], got {roll}")
+        if not stretch >= 0.0:
+            raise ValueError(f"TrainingSet: stretch must be >= 0, got {stretch}")
         self.shards, self.points, self.flip, self.roll = shards, points, flip, roll
+        self.stretch = stretch
         self.categories = {c: k for k, c in enumerate(categories)}
         self.rng = np.random.default_rng(seed)
 
@@ -175,6 +211,11 @@ class TrainingSet(Dataset):
         parts = PartTargets(parts.masks[:, take], *list(parts.__dict__.values())[1:])
         if self.flip and self.rng.random() < 0.5:
             points, normals, parts = flip_x(points, normals, parts)
+        if self.stretch:
+            bound = np.log1p(self.stretch)
+            factors = np.exp(self.rng.uniform(-bound, bound, size=3))
+            extent = (item["points"].amax(0) - item["points"].amin(0)).numpy()
+            points, normals, parts = stretch_xyz(points, normals, parts, factors, extent)
         # drawn only when asked, so that runs without it see the data they always saw
         if self.roll and self.rng.random() < self.roll:
             points, normals, parts = roll_y(points, normals, parts, int(self.rng.choice([1, 3])))

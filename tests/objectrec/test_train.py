@@ -21,7 +21,7 @@ from objectrec.train import (
     train,
 )
 from objectrec.train.cli import main
-from objectrec.train.targets import PartTargets, flip_x, roll_y
+from objectrec.train.targets import PartTargets, flip_x, roll_y, stretch_xyz
 
 TINY = ModelConfig(
     grid=16, encoder_width=8, triplane=8, triplane_width=16, d2=32, queries=6,
@@ -220,6 +220,65 @@ def test_roll_turns_motion_with_the_object_and_four_rolls_are_identity():
     torch.testing.assert_close(back[1], n, atol=1e-6, rtol=0)
     torch.testing.assert_close(back[2].axis, parts.axis, atol=1e-6, rtol=0)
     torch.testing.assert_close(back[2].pivot, parts.pivot, atol=1e-6, rtol=0)
+
+
+def test_stretch_moves_joints_with_the_object_and_keeps_the_frame():
+    # 0 body; 1 lid hinged about a tilted axis; 2 drawer sliding along a tilted direction
+    axis = torch.nn.functional.normalize(
+        torch.tensor([[0.0, 0, 1], [0.3, -0.5, 0.8], [0.2, -1, 0.1]]), dim=-1
+    )
+    parts = PartTargets(
+        torch.ones(3, 4, dtype=torch.bool), torch.tensor([-1, 0, 0]), torch.tensor([0, 1, 2]),
+        axis, torch.tensor([[0.0, 0, 0], [0.1, 0.2, 0.3], [0.0, -0.1, 0.0]]),
+        torch.tensor([[float("nan")] * 2, [-0.2, 1.5], [0.05, 0.3]]),
+        torch.zeros(3, dtype=torch.long),
+    )  # fmt: skip
+    extent = torch.tensor([1.0, 0.5, 0.8])  # the object's box before, centred on the origin
+    p = torch.tensor([[0.5, 0.25, 0.4], [-0.5, -0.25, -0.4], [0.1, -0.2, 0.3], [0.2, 0.1, -0.3]])
+    n = torch.nn.functional.normalize(
+        torch.tensor([[1.0, 1, 0], [0, 1, 1], [1, 0, 1], [0, 0, 1]]), dim=-1
+    )
+    f = torch.tensor([0.8, 1.2, 1.1])
+    ps, ns, s = stretch_xyz(p, n, parts, f.numpy(), extent.numpy())
+    scale = 1.0 / float((extent * f).max())
+    # still centred, longest side 1: the two corners went to the new box's corners
+    torch.testing.assert_close(ps[0] - ps[1], extent * f * scale)
+    assert float((ps[0] - ps[1]).max()) == pytest.approx(1.0)
+    # a normal stays normal to its tangent plane
+    tangent = torch.linalg.cross(n, torch.tensor([0.3, 0.5, 0.7]).expand_as(n))
+    assert ((tangent * f * scale) * ns).sum(-1).abs().max() < 1e-6
+    # sliding the drawer by its limit, then stretching, is stretching, then sliding by the new limit
+    slid = (p[2] + parts.limits[2, 1] * parts.axis[2]) * f * scale
+    torch.testing.assert_close(slid, ps[2] + s.limits[2, 1] * s.axis[2])
+    torch.testing.assert_close(s.axis.norm(dim=-1), torch.ones(3))
+    # the lid's plane of rotation stretches into the plane the new axis is normal to;
+    # angles stay
+    u = torch.linalg.cross(parts.axis[1], torch.tensor([1.0, 0, 0]))
+    for v in (u, torch.linalg.cross(parts.axis[1], u)):
+        assert float((v * f) @ s.axis[1]) == pytest.approx(0.0, abs=1e-6)
+    torch.testing.assert_close(s.limits[:2], parts.limits[:2], equal_nan=True)
+    # a hinge along x, y or z (the generators' are) maps onto the stretched hinge line
+    for k in range(3):
+        hinge = torch.eye(3)[k]
+        upright = PartTargets(*[
+            torch.cat([v[:1], hinge[None], v[2:]]) if name == "axis" else v
+            for name, v in parts.__dict__.items()
+        ])  # fmt: skip
+        _, _, su = stretch_xyz(p, n, upright, f.numpy(), extent.numpy())
+        torch.testing.assert_close(su.axis[1], hinge)
+        on_line = (parts.pivot[1] + 0.4 * hinge) * f * scale - su.pivot[1]
+        assert float(torch.linalg.cross(on_line, su.axis[1]).norm()) < 1e-6
+    # no stretch is no change
+    p1, n1, s1 = stretch_xyz(p, n, parts, [1.0, 1.0, 1.0], [1.0, 0.5, 0.8])
+    torch.testing.assert_close(n1, n)
+    torch.testing.assert_close(p1, p)
+    torch.testing.assert_close(s1.axis, parts.axis)
+    torch.testing.assert_close(s1.limits, parts.limits, equal_nan=True)
+
+
+def test_stretch_is_not_negative():
+    with pytest.raises(ValueError, match=r"stretch must be >= 0, got -0\.1"):
+        TrainConfig(stretch=-0.1)
 
 
 def test_roll_is_a_probability():
