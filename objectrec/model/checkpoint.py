@@ -9,11 +9,13 @@ the network. Optimiser state for resuming lives beside them in
 from __future__ import annotations
 
 import json
+import math
 import os
 from pathlib import Path
 from typing import Any
 
 import torch
+import torch.nn.functional as F
 from safetensors.torch import load_file, save_file
 
 from .config import ModelConfig
@@ -84,11 +86,18 @@ def load_weights(model: MonoArtNet, folder: str | Path, *, partial: bool = False
     (:meth:`RefinementBlock.pass_through`, their part-class head copied from the
     block before them; the checkpoint's last block for a first block), so the
     deeper network computes what the checkpoint did.
+
+    A partial load also changes the tri-plane resolution: the learned position
+    embedding of the tri-plane cells (``reasoner.position``, one row per cell)
+    is resampled bilinearly to ``model``'s N_t, plane by plane; every other
+    weight of the reasoner does not depend on N_t.
     """
     weights = Path(folder) / "model.safetensors"
     if not weights.exists():
         raise CheckpointError(f"{weights}: no such file")
     state = load_file(str(weights), device="cpu")
+    if partial and _POSITION in state:
+        state[_POSITION] = _resample_planes(state[_POSITION], model.reasoner.res)
     have, want = (_decoder_depth(state) if partial else 0), len(model.decoder.blocks)
     inserted = range(have - 1, want - 1) if 0 < have < want else range(0)
     if inserted:
@@ -112,6 +121,17 @@ def load_weights(model: MonoArtNet, folder: str | Path, *, partial: bool = False
 
 
 _BLOCK = "decoder.blocks."
+_POSITION = "reasoner.position"
+
+
+def _resample_planes(position: torch.Tensor, res: int) -> torch.Tensor:
+    """A (3 N², w) tri-plane embedding resampled bilinearly to (3 res², w)."""
+    n = math.isqrt(position.shape[0] // 3)
+    if 3 * n * n != position.shape[0] or n == res:
+        return position
+    planes = position.reshape(3, n, n, -1).permute(0, 3, 1, 2)
+    planes = F.interpolate(planes, size=(res, res), mode="bilinear", align_corners=True)
+    return planes.permute(0, 2, 3, 1).reshape(3 * res * res, -1).contiguous()
 
 
 def _decoder_depth(state: dict[str, torch.Tensor]) -> int:

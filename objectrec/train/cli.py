@@ -41,7 +41,11 @@ def _parser() -> argparse.ArgumentParser:
         help=f"refinement blocks L (default: {ModelConfig.decoder_layers}, or --init's; more than "
         "--init's deepens its decoder, the new blocks starting as the identity)",
     )  # fmt: skip
-    p.add_argument("--triplane", type=int, default=ModelConfig.triplane)
+    p.add_argument(
+        "--triplane", type=int, default=None,
+        help=f"tri-plane resolution N_t (default: {ModelConfig.triplane}, or --init's; another "
+        "than --init's resamples its learned cell embedding)",
+    )  # fmt: skip
     p.add_argument("--d2", type=int, default=ModelConfig.d2)
     p.add_argument(
         "--no-triplet", action="store_true", help="ablation: no triplet loss in any stage"
@@ -75,7 +79,7 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--init", metavar="CHECKPOINT",
         help="warm start: the network is the checkpoint's (plus --local-k, --position-bands, "
-        "--decoder-layers), its weights loaded",
+        "--decoder-layers, --triplane), its weights loaded",
     )  # fmt: skip
     p.add_argument("--resume", action="store_true", help="continue from OUT/last")
     p.add_argument("-v", "--verbose", action="store_true")
@@ -128,7 +132,9 @@ def main(argv: list[str] | None = None) -> int:
                     f"{model_cfg.decoder_layers} of --init {args.init} (a decoder only deepens)"
                 )
         else:
-            model_cfg = ModelConfig(queries=args.queries, triplane=args.triplane, d2=args.d2)
+            model_cfg = ModelConfig(queries=args.queries, d2=args.d2)
+        if args.triplane is not None:
+            model_cfg = replace(model_cfg, triplane=args.triplane)
         if args.decoder_layers is not None:
             model_cfg = replace(model_cfg, decoder_layers=args.decoder_layers)
         if args.local_k is not None:

@@ -159,6 +159,41 @@ def test_warm_start_deepens_the_decoder(tmp_path):
         load_weights(build_model(replace(TINY, decoder_layers=4)), tmp_path)
 
 
+def test_warm_start_resamples_the_triplane_embedding(tmp_path):
+    """A checkpoint at N_t = 8 loads into a network at N_t = 12: each plane's
+    learned cell embedding is resampled on its own (corners kept, a constant
+    plane stays constant); a strict load is refused."""
+    from dataclasses import replace
+
+    from objectrec.model.checkpoint import load_weights
+
+    torch.manual_seed(0)
+    coarse = build_model(TINY).eval()
+    with torch.no_grad():
+        coarse.reasoner.position.view(3, 8, 8, -1)[1] = 5.0
+    save_checkpoint(tmp_path, coarse)
+    fine = build_model(replace(TINY, triplane=12)).eval()
+    assert load_weights(fine, tmp_path, partial=True) == []
+    old = coarse.reasoner.position.view(3, 8, 8, -1)
+    new = fine.reasoner.position.view(3, 12, 12, -1)
+    torch.testing.assert_close(new[1], torch.full_like(new[1], 5.0))
+    for plane in (0, 2):
+        for i, j in ((0, 0), (0, -1), (-1, 0), (-1, -1)):
+            torch.testing.assert_close(new[plane, i, j], old[plane, i, j])
+        # cell (5, 6) of 12 lies at (5, 6) * 7 / 11 of 8, between cells 3 and 4
+        u, v = 5 * 7 / 11 - 3, 6 * 7 / 11 - 3
+        o = old[plane]
+        expected = (1 - u) * ((1 - v) * o[3, 3] + v * o[3, 4]) + u * (
+            (1 - v) * o[4, 3] + v * o[4, 4]
+        )
+        torch.testing.assert_close(new[plane, 5, 6], expected)
+    torch.testing.assert_close(fine.reasoner.lift.weight, coarse.reasoner.lift.weight)
+    p, n = _points(B=1)
+    assert torch.isfinite(fine(p, n).masks).all()
+    with pytest.raises(CheckpointError, match="does not fit"):
+        load_weights(build_model(replace(TINY, triplane=12)), tmp_path)
+
+
 def test_latent_plugs_in():
     """A voxel latent from elsewhere (TRELLIS) replaces the encoder's."""
     torch.manual_seed(0)

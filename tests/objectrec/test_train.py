@@ -449,4 +449,8 @@ def test_cli_warm_start_deepens_the_decoder(shards, tmp_path):
     init = ["--init", str(first / "final")]
     assert main([*args, *init, "--decoder-layers", "3", "--out", str(deep)]) == 0
     assert load_checkpoint(deep / "final").cfg.decoder_layers == 3
+    assert load_checkpoint(deep / "final").cfg.triplane == 8  # --init's, not the default
+    finer = tmp_path / "finer"
+    assert main([*args, *init, "--triplane", "12", "--out", str(finer)]) == 0
+    assert load_checkpoint(finer / "final").cfg.triplane == 12
     assert main([*args, *init, "--decoder-layers", "1", "--out", str(tmp_path / "x")]) == 2
