@@ -30,6 +30,7 @@ from scipy.optimize import linear_sum_assignment
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
+from scipy.special import expit
 
 from assetio import ArticulatedObject, Joint, JointType, Link
 from objectrec import sampling
@@ -222,7 +223,7 @@ def match_views(a: _View, b: _View) -> tuple[np.ndarray, np.ndarray]:
     the soft masks (over the same M points) plus the difference of the
     confidences, so that a diffuse unconfident query cannot take a confident
     query's partner."""
-    sa, sb = 1 / (1 + np.exp(-a.masks)), 1 / (1 + np.exp(-b.masks))
+    sa, sb = expit(a.masks), expit(b.masks)
     dice = 2 * sa @ sb.T / (sa.sum(1)[:, None] + sb.sum(1)[None] + 1e-9)
     cost = 1 - dice + np.abs(a.confidence[:, None] - b.confidence[None])
     rows, cols = linear_sum_assignment(cost)

@@ -10,7 +10,7 @@ root part is kept always; its joint is ``fixed`` (fixed to the world).
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -120,11 +120,7 @@ def flip_x(points, normals, parts: PartTargets):
     angular = (parts.joint_type == _REVOLUTE) | (parts.joint_type == _CONTINUOUS)
     axis = parts.axis * m
     axis = torch.where(angular[:, None], -axis, axis)
-    flipped = PartTargets(
-        parts.masks, parts.parent, parts.joint_type, axis, parts.pivot * m,
-        parts.limits, parts.part_class,
-    )  # fmt: skip
-    return points * m, normals * m, flipped
+    return points * m, normals * m, replace(parts, axis=axis, pivot=parts.pivot * m)
 
 
 def roll_y(points, normals, parts: PartTargets, quarters: int):
@@ -139,10 +135,7 @@ def roll_y(points, normals, parts: PartTargets, quarters: int):
     """
     c, s = [(1, 0), (0, 1), (-1, 0), (0, -1)][quarters % 4]
     R = torch.tensor([[c, 0, s], [0, 1, 0], [-s, 0, c]], dtype=points.dtype)
-    rolled = PartTargets(
-        parts.masks, parts.parent, parts.joint_type, parts.axis @ R.T, parts.pivot @ R.T,
-        parts.limits, parts.part_class,
-    )  # fmt: skip
+    rolled = replace(parts, axis=parts.axis @ R.T, pivot=parts.pivot @ R.T)
     return points @ R.T, normals @ R.T, rolled
 
 
@@ -168,10 +161,7 @@ def stretch_xyz(points, normals, parts: PartTargets, factors, extent):
         angular[:, None], F.normalize(parts.axis / f, dim=-1), stretched / length[:, None]
     )
     limits = torch.where(angular[:, None], parts.limits, parts.limits * (length * scale)[:, None])
-    moved = PartTargets(
-        parts.masks, parts.parent, parts.joint_type, axis, parts.pivot * f * scale, limits,
-        parts.part_class,
-    )  # fmt: skip
+    moved = replace(parts, axis=axis, pivot=parts.pivot * f * scale, limits=limits)
     return points * f * scale, F.normalize(normals / f, dim=-1), moved
 
 
@@ -208,7 +198,7 @@ class TrainingSet(Dataset):
         M = len(labels)
         take = torch.from_numpy(self.rng.choice(M, size=min(self.points, M), replace=False))
         points, normals = item["points"][take], item["normals"][take]
-        parts = PartTargets(parts.masks[:, take], *list(parts.__dict__.values())[1:])
+        parts = replace(parts, masks=parts.masks[:, take])
         if self.flip and self.rng.random() < 0.5:
             points, normals, parts = flip_x(points, normals, parts)
         if self.stretch:

@@ -260,10 +260,9 @@ def test_stretch_moves_joints_with_the_object_and_keeps_the_frame():
     # a hinge along x, y or z (the generators' are) maps onto the stretched hinge line
     for k in range(3):
         hinge = torch.eye(3)[k]
-        upright = PartTargets(*[
-            torch.cat([v[:1], hinge[None], v[2:]]) if name == "axis" else v
-            for name, v in parts.__dict__.items()
-        ])  # fmt: skip
+        upright = dataclasses.replace(
+            parts, axis=torch.cat([parts.axis[:1], hinge[None], parts.axis[2:]])
+        )
         _, _, su = stretch_xyz(p, n, upright, f.numpy(), extent.numpy())
         torch.testing.assert_close(su.axis[1], hinge)
         on_line = (parts.pivot[1] + 0.4 * hinge) * f * scale - su.pivot[1]
