@@ -58,6 +58,14 @@ class ModelConfig:
     """N_q, dual queries: the most parts an object can have [100]."""
     decoder_layers: int = 3
     """L, refinement blocks of the Dual-Query Motion Decoder [6]."""
+    masked_attention: bool = False
+    """Each refinement block's cross-attention is biased towards the points of
+    the query's current mask (Mask2Former's masked attention, made soft): the
+    bias is g · log σ(mask logits of the block's input queries), with one
+    learnable gate g per block that starts at 0, so a warm start computes what
+    its checkpoint did. Training then also supervises the masks of the
+    intermediate queries. False: every query attends to every point, as in the
+    paper."""
     ffn: int = 256
     """Hidden width of the feed-forward layers."""
     dropout: float = 0.0

@@ -45,8 +45,12 @@ class ArticulationRegressor(nn.Module):
         self.offset = nn.Linear(d, 3)
         self.limits = nn.Linear(d, 2)
 
+    def mask_logits(self, qc: torch.Tensor, h: torch.Tensor) -> torch.Tensor:
+        """Q_c (B, Q, d2), H (B, M, d2) -> mask logits MLP(Q_c) · Hᵀ (B, Q, M)."""
+        return torch.einsum("bqd,bmd->bqm", self.mask_embed(qc), h)
+
     def forward(self, qc, qp, h, points):
-        masks = torch.einsum("bqd,bmd->bqm", self.mask_embed(qc), h)
+        masks = self.mask_logits(qc, h)
         w = masks.sigmoid().detach()
         wn = w / w.sum(-1, keepdim=True).clamp_min(1e-6)
         pooled = wn @ h

@@ -63,6 +63,8 @@ class ModelOutput:
         limits: (B, Q, 2) joint range as (centre, span): [centre - span, centre + span].
         part_logits: (B, Q, N_c) part-class logits S_p^L.
         aux_part_logits: S_p^l of the earlier layers, each (B, Q, N_c).
+        aux_masks: with masked attention, the mask logits (B, Q, M) of the queries
+            entering each refinement block; empty otherwise.
         parent_logits: (B, Q, Q + 1) parent scores; column Q is the root candidate.
         category_logits: (B, K) object-category logits S_o.
         centroids: (B, Q, 3) Q_p^L, the part centroids.
@@ -81,6 +83,7 @@ class ModelOutput:
     category_logits: torch.Tensor
     centroids: torch.Tensor
     point_features: torch.Tensor
+    aux_masks: tuple[torch.Tensor, ...] = ()
 
 
 class MonoArtNet(nn.Module):
@@ -112,7 +115,7 @@ class MonoArtNet(nn.Module):
         self, points: torch.Tensor, normals: torch.Tensor, latent: torch.Tensor | None = None
     ) -> ModelOutput:
         f_geo, h = self.features(points, normals, latent)
-        q = self.decoder(h, f_geo, points)
+        q = self.decoder(h, f_geo, points, lambda qc: self.regressor.mask_logits(qc, h))
         art = self.regressor(q.content, q.position, h, points)
         parents = self.tree(q.part_logits[-1], art["representation"])
         return ModelOutput(
@@ -128,6 +131,7 @@ class MonoArtNet(nn.Module):
             category_logits=q.category_logits,
             centroids=q.position,
             point_features=h,
+            aux_masks=q.aux_masks,
         )
 
     def parameter_groups(self) -> dict[str, list[nn.Parameter]]:

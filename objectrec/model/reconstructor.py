@@ -41,9 +41,15 @@ from .network import MonoArtNet
 from .tree import build_tree
 
 __all__ = [
-    "MirrorConfig", "MonoArtReconstructor", "Prediction", "ReconstructorConfig",
-    "checkpoint_confidence", "checkpoint_mirror", "split_components",
+    "RECORDED_OPTIONS", "MirrorConfig", "MonoArtReconstructor", "Prediction",
+    "ReconstructorConfig", "checkpoint_confidence", "checkpoint_mirror", "split_components",
 ]  # fmt: skip
+
+RECORDED_OPTIONS: tuple[str, ...] = ("confidence", "mirror")
+"""The options a checkpoint's ``config.json`` records for its reconstructor
+(its ``reconstructor`` section; the rest of that section is notes). A warm
+start (``objectrec train --init``) copies them, since they belong to the
+network it continues."""
 
 log = logging.getLogger(__name__)
 

@@ -2,7 +2,7 @@
 
     objectrec train --data .scratch/data/train --out runs/monoart \\
         [--steps 150,50,1000,100] [--lr 5e-4] [--batch-size 4] [--points 2048] \\
-        [--queries 24] [--decoder-layers 3] [--triplane 24] [--d2 128] \\
+        [--queries 24] [--decoder-layers 3] [--triplane 24] [--d2 128] [--masked-attention] \\
         [--no-triplet] [--match-score 1.0] [--local-k 16] [--position-bands 8] \\
         [--init CHECKPOINT] [--device cpu|cuda] [--threads N] [--amp] [--resume] [-v]
 
@@ -48,6 +48,11 @@ def _parser() -> argparse.ArgumentParser:
     )  # fmt: skip
     p.add_argument("--d2", type=int, default=ModelConfig.d2)
     p.add_argument(
+        "--masked-attention", action="store_true",
+        help="bias each decoder block's cross-attention towards its queries' masks, gated from 0 "
+        "(ModelConfig.masked_attention; kept when --init's has it)",
+    )  # fmt: skip
+    p.add_argument(
         "--no-triplet", action="store_true", help="ablation: no triplet loss in any stage"
     )
     p.add_argument(
@@ -79,7 +84,7 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--init", metavar="CHECKPOINT",
         help="warm start: the network is the checkpoint's (plus --local-k, --position-bands, "
-        "--decoder-layers, --triplane), its weights loaded",
+        "--decoder-layers, --triplane, --masked-attention), its weights loaded",
     )  # fmt: skip
     p.add_argument("--resume", action="store_true", help="continue from OUT/last")
     p.add_argument("-v", "--verbose", action="store_true")
@@ -141,6 +146,8 @@ def main(argv: list[str] | None = None) -> int:
             model_cfg = replace(model_cfg, local_k=args.local_k)
         if args.position_bands is not None:
             model_cfg = replace(model_cfg, position_bands=args.position_bands)
+        if args.masked_attention:
+            model_cfg = replace(model_cfg, masked_attention=True)
     except (ValueError, KeyError, OSError, CheckpointError) as e:
         sys.stderr.write(f"objectrec train: {e}\n")
         return 2

@@ -5,7 +5,8 @@ computes every requested term by name (``loss_<group>`` methods, selected by
 :data:`_GROUPS`), and returns the weighted total and the unweighted terms:
 
 - ``triplet``: ℓ_triplet over point embeddings H, learnable temperature τ;
-- ``mask_focal``, ``mask_dice``: ℓ_mask on matched queries (focal γ, Dice);
+- ``mask_focal``, ``mask_dice``: ℓ_mask on matched queries (focal γ, Dice),
+  plus, with masked attention, the mean over the intermediate queries' masks;
 - ``score``: quality focal loss of the confidence against the matched mask
   IoU (0 for unmatched queries);
 - ``category``: CE of the object category;
@@ -111,17 +112,25 @@ class SetCriterion:
         return {"triplet": torch.stack(losses).mean()}
 
     def loss_masks(self, out: ModelOutput, batch: Batch, matches) -> dict[str, torch.Tensor]:
-        """Focal + Dice on matched masks; quality focal loss on every confidence."""
+        """Focal + Dice on matched masks; quality focal loss on every confidence.
+
+        With masked attention, the masks of every block's input queries are
+        matched as the final ones and their mean focal and Dice terms are added
+        to the final masks' (deep supervision: the final masks keep their weight).
+        """
         gamma, beta = self.cfg.focal_gamma, self.cfg.score_beta
-        focal, dice, score = [], [], []
+        layers = (out.masks, *out.aux_masks)
+        focal, dice = [[] for _ in layers], [[] for _ in layers]
+        score = []
         for b, (q, p) in enumerate(matches):
-            x = out.masks[b, q].float()
             y = batch.parts[b].masks[p].float()
-            prob = x.sigmoid()
-            ce = F.binary_cross_entropy_with_logits(x, y, reduction="none")
-            pt = prob * y + (1 - prob) * (1 - y)
-            focal.append((ce * (1 - pt) ** gamma).mean(1))
-            dice.append(1 - (2 * (prob * y).sum(1) + 1) / (prob.sum(1) + y.sum(1) + 1))
+            for layer, masks in enumerate(layers):
+                prob = masks[b, q].float().sigmoid()
+                ce = F.binary_cross_entropy_with_logits(masks[b, q].float(), y, reduction="none")
+                pt = prob * y + (1 - prob) * (1 - y)
+                focal[layer].append((ce * (1 - pt) ** gamma).mean(1))
+                dice[layer].append(1 - (2 * (prob * y).sum(1) + 1) / (prob.sum(1) + y.sum(1) + 1))
+            x = out.masks[b, q].float()
             with torch.no_grad():
                 hard = x > 0
                 inter = (hard & (y > 0.5)).sum(1).float()
@@ -133,9 +142,16 @@ class SetCriterion:
                 c, target, reduction="none"
             )
             score.append(qfl.sum() / max(len(q), 1))
+
+        def final_plus_aux(per_layer: list[list[torch.Tensor]]) -> torch.Tensor:
+            if not per_layer[0]:
+                return out.masks.sum() * 0
+            means = [torch.cat(v).mean() for v in per_layer]
+            return means[0] + (torch.stack(means[1:]).mean() if len(means) > 1 else 0)
+
         return {
-            "mask_focal": torch.cat(focal).mean() if focal else out.masks.sum() * 0,
-            "mask_dice": torch.cat(dice).mean() if dice else out.masks.sum() * 0,
+            "mask_focal": final_plus_aux(focal),
+            "mask_dice": final_plus_aux(dice),
             "score": torch.stack(score).mean(),
         }
 

@@ -34,6 +34,7 @@ from objectrec.model.checkpoint import (
 )  # fmt: skip
 from objectrec.model.config import ModelConfig
 from objectrec.model.network import MonoArtNet, build_model
+from objectrec.model.reconstructor import RECORDED_OPTIONS
 
 from .config import LOSS_TERMS, StageConfig, TrainConfig
 from .criterion import SetCriterion
@@ -117,6 +118,18 @@ class _FeaturesOnly:
 
     def __init__(self, h: torch.Tensor) -> None:
         self.point_features = h
+
+
+def _inherited_options(init: str | Path | None) -> dict | None:
+    """The reconstructor options recorded with ``init`` (its threshold, its
+    mirror ensemble), marked as inherited, for the checkpoint that continues it;
+    None when there are none. Its notes on how they were chosen are not copied:
+    they were measured on the init's network, not on this one."""
+    if init is None:
+        return None
+    recorded = read_config(init).get("reconstructor", {})
+    options = {k: recorded[k] for k in RECORDED_OPTIONS if k in recorded}
+    return {**options, "inherited_from": str(init)} if options else None
 
 
 def _crease_share(roots: Sequence[str | Path]) -> float:
@@ -209,6 +222,9 @@ def train(
     warm_from = saved.get("init") if saved else init
     if warm_from is not None:
         extra["init"] = str(warm_from)  # where the weights started, for the record
+    options = saved.get("reconstructor") if saved else _inherited_options(init)
+    if options:
+        extra["reconstructor"] = options
 
     def checkpoint(stage_index: int, stage_step: int, opt) -> None:
         state = {"stage": stage_index, "stage_step": stage_step, "step": done}

@@ -194,6 +194,54 @@ def test_warm_start_resamples_the_triplane_embedding(tmp_path):
         load_weights(build_model(replace(TINY, triplane=12)), tmp_path)
 
 
+def test_masked_attention_warm_starts_and_reads_only_the_mask(tmp_path):
+    """Masked attention's gates start at 0: a warm start computes what its
+    checkpoint did and returns the masks of every block's input queries. A
+    large gate makes a block's cross-attention blind to points outside the
+    query's mask and leaves it reading the points inside."""
+    from dataclasses import replace
+
+    from objectrec.model.checkpoint import load_weights
+
+    torch.manual_seed(0)
+    plain = build_model(TINY).eval()
+    save_checkpoint(tmp_path, plain)
+    masked = build_model(replace(TINY, masked_attention=True)).eval()
+    new = load_weights(masked, tmp_path, partial=True)
+    assert sorted(new) == [f"decoder.blocks.{i}.mask_gate" for i in range(TINY.decoder_layers)]
+    p, n = _points(B=1)
+    a, b = plain(p, n), masked(p, n)
+    for field in ("masks", "confidence", "type_logits", "axis", "pivot", "limits"):
+        torch.testing.assert_close(getattr(a, field), getattr(b, field), msg=field)
+    assert a.aux_masks == () and len(b.aux_masks) == TINY.decoder_layers
+    assert all(m.shape == a.masks.shape for m in b.aux_masks)
+    h = b.point_features
+    qc0 = masked.decoder.init(h, masked.features(p, n)[0])[0]
+    torch.testing.assert_close(b.aux_masks[0], masked.regressor.mask_logits(qc0, h))
+
+    block, dec = masked.decoder.blocks[0], masked.decoder
+    Q, M = TINY.queries, p.shape[1]
+    inside = torch.zeros(M, dtype=torch.bool)
+    inside[: M // 4] = True
+    logits = torch.where(inside, 10.0, -40.0).expand(1, Q, M)
+    qc, qp = torch.randn(1, Q, TINY.d2), torch.zeros(1, Q, 3)
+    h = torch.randn(1, M, TINY.d2)
+    h_out = torch.where(inside[None, :, None], h, h + 3 * torch.randn_like(h))
+    h_in = torch.where(inside[None, :, None], h + 3 * torch.randn_like(h), h)
+
+    def run(features):
+        keys = features + dec.pos_enc(p)
+        return block(qc, qp, keys, features, dec.pos_enc, dec.prototypes, logits)[0]
+
+    with torch.no_grad():
+        assert (run(h_out) - run(h)).abs().max() > 1e-2  # gate 0: every point is read
+        block.mask_gate.fill_(1.0)  # g = 10: outside points are down-weighted by e^-200
+        torch.testing.assert_close(run(h_out), run(h))
+        assert (run(h_in) - run(h)).abs().max() > 1e-2
+    with pytest.raises(CheckpointError, match="does not fit"):
+        load_weights(build_model(replace(TINY, masked_attention=True)), tmp_path)
+
+
 def test_latent_plugs_in():
     """A voxel latent from elsewhere (TRELLIS) replaces the encoder's."""
     torch.manual_seed(0)

@@ -330,6 +330,33 @@ def test_limits_are_read_along_the_predicted_axis_sign():
     assert float(loss([0.0, -1.0, 0.0], 0.0, 0.3)["limits"]) > 0.25
 
 
+def test_masked_attention_supervises_every_blocks_masks():
+    """With masked attention, the masks of the intermediate queries are matched
+    as the final ones and their mean is added to the final masks' terms."""
+    from types import SimpleNamespace
+
+    from objectrec.train.criterion import SetCriterion
+
+    criterion = SetCriterion(TrainConfig(), torch.zeros(()))
+    g = torch.Generator().manual_seed(0)
+    y = torch.rand(2, 64, generator=g) > 0.5
+    batch = SimpleNamespace(parts=(SimpleNamespace(masks=y),))
+    matches = [(torch.tensor([2, 0]), torch.tensor([0, 1]))]
+    final, early = torch.randn(1, 3, 64, generator=g), torch.randn(1, 3, 64, generator=g)
+
+    def terms(*aux):
+        out = SimpleNamespace(masks=final, aux_masks=aux, confidence=torch.zeros(1, 3))
+        return criterion.loss_masks(out, batch, matches)
+
+    alone, same, two = terms(), terms(final, final), terms(early, final)
+    for name in ("mask_focal", "mask_dice"):
+        torch.testing.assert_close(same[name], 2 * alone[name])
+        early_alone = terms(early)[name] - alone[name]  # the early masks' own term
+        torch.testing.assert_close(two[name], alone[name] + (early_alone + alone[name]) / 2)
+        assert abs(float(early_alone - alone[name])) > 1e-3
+    torch.testing.assert_close(same["score"], alone["score"])
+
+
 # --- training ------------------------------------------------------------------------
 
 
@@ -437,6 +464,35 @@ def test_cli_warm_start_adds_the_local_branch_and_the_position_term(shards, tmp_
     assert main([*args, "--out", str(tmp_path / "x"), "--init", str(tmp_path / "none")]) == 2
 
 
+def test_warm_start_keeps_the_reconstructor_options_of_its_init(shards, tmp_path):
+    """The threshold and the mirror ensemble recorded with --init carry over to
+    the checkpoint that continues it (not the notes on how they were chosen), and
+    through --resume; a start from scratch records none."""
+    import json
+
+    from objectrec.model.reconstructor import checkpoint_confidence, checkpoint_mirror
+
+    args = ["--data", str(shards), "--batch-size", "2", "--points", "256", "--steps", "0,0,1,0"]
+    tiny = ["--queries", "4", "--d2", "32", "--triplane", "8", "--decoder-layers", "1"]
+    first = tmp_path / "first"
+    assert main([*args, *tiny, "--out", str(first)]) == 0
+    config = json.loads((first / "final" / "config.json").read_text())
+    assert "reconstructor" not in config
+    config["reconstructor"] = {"confidence": 0.3, "mirror": True, "chosen_on": "val, by hand"}
+    (first / "final" / "config.json").write_text(json.dumps(config))
+    warm = tmp_path / "warm"
+    assert main([*args, "--init", str(first / "final"), "--out", str(warm)]) == 0
+    for folder in (warm / "final", warm / "last"):
+        recorded = json.loads((folder / "config.json").read_text())["reconstructor"]
+        assert recorded == {
+            "confidence": 0.3, "mirror": True, "inherited_from": str(first / "final")
+        }  # fmt: skip
+        assert checkpoint_confidence(folder) == 0.3 and checkpoint_mirror(folder)
+    longer = ["--data", str(shards), "--batch-size", "2", "--points", "256", "--steps", "0,0,2,0"]
+    assert main([*longer, "--out", str(warm), "--resume"]) == 0
+    assert checkpoint_confidence(warm / "final") == 0.3 and checkpoint_mirror(warm / "final")
+
+
 def test_cli_warm_start_deepens_the_decoder(shards, tmp_path):
     from objectrec.model import load_checkpoint
 
@@ -452,4 +508,11 @@ def test_cli_warm_start_deepens_the_decoder(shards, tmp_path):
     finer = tmp_path / "finer"
     assert main([*args, *init, "--triplane", "12", "--out", str(finer)]) == 0
     assert load_checkpoint(finer / "final").cfg.triplane == 12
+    masked = tmp_path / "masked"
+    assert main([*args, *init, "--masked-attention", "--out", str(masked)]) == 0
+    assert load_checkpoint(masked / "final").cfg.masked_attention
+    again = ["--init", str(masked / "final"), "--out", str(tmp_path / "again")]
+    assert main([*args, *again]) == 0  # kept without the flag: it is the init's
+    assert load_checkpoint(tmp_path / "again" / "final").cfg.masked_attention
+    assert not load_checkpoint(finer / "final").cfg.masked_attention
     assert main([*args, *init, "--decoder-layers", "1", "--out", str(tmp_path / "x")]) == 2
