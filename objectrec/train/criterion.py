@@ -125,8 +125,9 @@ class SetCriterion:
         for b, (q, p) in enumerate(matches):
             y = batch.parts[b].masks[p].float()
             for layer, masks in enumerate(layers):
-                prob = masks[b, q].float().sigmoid()
-                ce = F.binary_cross_entropy_with_logits(masks[b, q].float(), y, reduction="none")
+                x = masks[b, q].float()
+                prob = x.sigmoid()
+                ce = F.binary_cross_entropy_with_logits(x, y, reduction="none")
                 pt = prob * y + (1 - prob) * (1 - y)
                 focal[layer].append((ce * (1 - pt) ** gamma).mean(1))
                 dice[layer].append(1 - (2 * (prob * y).sum(1) + 1) / (prob.sum(1) + y.sum(1) + 1))
