@@ -66,6 +66,14 @@ class ModelConfig:
     its checkpoint did. Training then also supervises the masks of the
     intermediate queries. False: every query attends to every point, as in the
     paper."""
+    local_type: int = 0
+    """Points K of the local joint-type head, 0: no such head. The head reads
+    only a part's neighbourhood: K/2 points of the query's mask and K/2 of the
+    points around it, as positions relative to the part's centre in units of
+    its size, normals and mask probabilities — no point features H, no
+    position in the object. Its log-probabilities are added to the main type
+    head's (a product of experts), so that a part's type follows its own shape
+    and the body around it, not the object it belongs to."""
     ffn: int = 256
     """Hidden width of the feed-forward layers."""
     dropout: float = 0.0
@@ -89,6 +97,11 @@ class ModelConfig:
     def __post_init__(self) -> None:
         if self.local_k < 0 or self.local_width <= 0:
             raise ValueError("ModelConfig: local_k must be >= 0 and local_width > 0")
+        if self.local_type < 0 or self.local_type % 2:
+            raise ValueError(
+                f"ModelConfig.local_type: must be 0 or an even number of points, "
+                f"got {self.local_type}"
+            )
         if self.position_bands < 0:
             raise ValueError(f"ModelConfig.position_bands: must be >= 0, got {self.position_bands}")
         if not 0.0 <= self.crease_share < 1.0:

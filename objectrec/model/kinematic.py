@@ -8,6 +8,8 @@ Shapes (B objects, M points, Q queries, N_c part classes, T joint types):
 - confidence (B, Q) logit from Q_c; joint type (B, Q, T) logits; axis
   (B, Q, 3) unit; pivot = Q_p + Δ_o (B, Q, 3); limits (B, Q, 2) as
   (centre, span ≥ 0);
+- with ``ModelConfig.local_type`` = K > 0, local joint-type logits (B, Q, T)
+  from K points of each query's neighbourhood alone (:class:`LocalTypeHead`);
 - parent logits (B, Q, Q + 1): entry (i, j) scores part j as the parent of
   part i, ``s_iᵀ C s_j`` with s = softmax(S_p^L) plus a bilinear term of the
   query representations; column Q is the learnable root candidate; the
@@ -22,7 +24,7 @@ from torch import nn
 
 from .config import ModelConfig
 
-__all__ = ["ArticulationRegressor", "KinematicTreePredictor"]
+__all__ = ["ArticulationRegressor", "KinematicTreePredictor", "LocalTypeHead"]
 
 
 def _mlp(cin: int, hidden: int, cout: int) -> nn.Sequential:
@@ -69,6 +71,83 @@ class ArticulationRegressor(nn.Module):
             "limits": limits,
             "representation": r,
         }
+
+
+class LocalTypeHead(nn.Module):
+    """Joint-type logits (B, Q, T) of each query from its part's neighbourhood alone.
+
+    Each query's part is its mask, σ(logit) > 0.5, with mask-weighted centre c
+    and half-extent e = √3 × the weighted spread per axis (a box's). K/2 points
+    are drawn from the part and K/2 from the points around it that are not in
+    it (|x - c| ≤ 1.5 e + 0.06 per axis), with replacement. Each point enters
+    as (x - c) / s, its normal, its mask probability and log s, with
+    s = 1.5 max(e) + 0.03; a PointNet (shared MLP, max and mean pool) maps them
+    to logits. Nothing global enters: not the point features H, not c, so that
+    a part the training data only showed in other objects is read by its own
+    shape and the body around its joint. No gradient reaches the masks.
+
+    The draw is random in training and seeded (0) in eval mode, so that
+    inference is deterministic.
+    """
+
+    _FEATURES = 8
+
+    def __init__(self, cfg: ModelConfig) -> None:
+        super().__init__()
+        self.points = cfg.local_type
+        self.point = nn.Sequential(
+            nn.Linear(self._FEATURES, 64), nn.GELU(), nn.Linear(64, 128), nn.GELU(),
+            nn.Linear(128, 256),
+        )  # fmt: skip
+        self.head = _mlp(512, 128, len(cfg.joint_types))
+
+    def neighbourhood(
+        self, points: torch.Tensor, normals: torch.Tensor, masks: torch.Tensor
+    ) -> torch.Tensor:
+        """(B, M, 3), (B, M, 3), mask logits (B, Q, M) -> features (B, Q, K, 8)."""
+        B, Q, M = masks.shape
+        points, normals = points.float(), normals.float()
+        w = masks.detach().float().sigmoid()
+        wn = w / w.sum(-1, keepdim=True).clamp_min(1e-6)
+        centre = wn @ points
+        spread = (wn @ points.square() - centre.square()).clamp_min(0).sqrt()
+        half = (3**0.5 * spread).clamp_min(0.01)
+        scale = 1.5 * half.amax(-1, keepdim=True) + 0.03
+        rel = points[:, None] - centre[:, :, None]
+        inside = w > 0.5
+        near = (rel.abs() <= (1.5 * half + 0.06)[:, :, None]).all(-1) & ~inside
+        # every row positive: a part of no point falls back to its mask
+        # probabilities, a part with nothing around it to its own points
+        p_in = inside.float() + 1e-6 * w
+        p_out = near.float() + 1e-6 * inside.float() + 1e-12
+        generator = None
+        if not self.training:
+            generator = torch.Generator(device=points.device).manual_seed(0)
+        k = self.points // 2
+        idx = torch.cat(
+            [
+                torch.multinomial(p.view(B * Q, M), k, replacement=True, generator=generator)
+                for p in (p_in, p_out)
+            ],
+            dim=-1,
+        ).view(B, Q, 2 * k)
+
+        def take(x: torch.Tensor) -> torch.Tensor:  # (B, Q, M, C) -> (B, Q, K, C)
+            return x.gather(2, idx[..., None].expand(-1, -1, -1, x.shape[-1]))
+
+        return torch.cat(
+            [
+                take(rel) / scale[:, :, None],
+                take(normals[:, None].expand(B, Q, M, 3)),
+                take(w[..., None]),
+                scale.log()[:, :, None].expand(B, Q, 2 * k, 1),
+            ],
+            dim=-1,
+        )
+
+    def forward(self, points: torch.Tensor, normals: torch.Tensor, masks: torch.Tensor):
+        h = self.point(self.neighbourhood(points, normals, masks))
+        return self.head(torch.cat([h.amax(2), h.mean(2)], dim=-1))
 
 
 class KinematicTreePredictor(nn.Module):

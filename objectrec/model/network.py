@@ -8,6 +8,7 @@
     queries = decoder(H, F_geo, points)       # Q_c, Q_p, S_p, S_o
     articulation = regressor(queries, H)      # masks, confidence, joints
     parents = tree(S_p^L, r)                  # (B, Q, Q + 1)
+    local = local_type(points, normals, masks)  # (B, Q, T), optional
 """
 
 from __future__ import annotations
@@ -22,7 +23,7 @@ from torch import nn
 from .config import ModelConfig
 from .decoder import DualQueryMotionDecoder
 from .geometry import GeometryEncoder, sample_latent
-from .kinematic import ArticulationRegressor, KinematicTreePredictor
+from .kinematic import ArticulationRegressor, KinematicTreePredictor, LocalTypeHead
 from .reasoner import PartAwareSemanticReasoner
 
 __all__ = ["MODULE_GROUPS", "ModelOutput", "MonoArtNet", "build_model", "load_prototypes"]
@@ -36,6 +37,7 @@ MODULE_GROUPS: dict[str, tuple[str, ...]] = {
     "decoder": ("decoder.pos_enc", "decoder.blocks"),
     "regressor": ("regressor",),
     "tree": ("tree",),
+    "local": ("local_type",),
 }
 """Parameter groups by name prefix, for the training stages' freezing schedule."""
 
@@ -57,7 +59,9 @@ class ModelOutput:
     Attributes:
         masks: (B, Q, M) part-mask logits.
         confidence: (B, Q) confidence logits (sigmoid: the query is a real part).
-        type_logits: (B, Q, T) joint-type logits (``ModelConfig.joint_types``).
+        type_logits: (B, Q, T) joint-type logits of the main head
+            (``ModelConfig.joint_types``); :meth:`joint_type_logprob` combines
+            them with the local head's.
         axis: (B, Q, 3) unit joint axes.
         pivot: (B, Q, 3) points on the joint axes (Q_p + Δ_o).
         limits: (B, Q, 2) joint range as (centre, span): [centre - span, centre + span].
@@ -69,6 +73,8 @@ class ModelOutput:
         category_logits: (B, K) object-category logits S_o.
         centroids: (B, Q, 3) Q_p^L, the part centroids.
         point_features: (B, M, d2) H.
+        local_type_logits: (B, Q, T) the local type head's logits, or None
+            without one (``ModelConfig.local_type`` = 0).
     """
 
     masks: torch.Tensor
@@ -84,6 +90,15 @@ class ModelOutput:
     centroids: torch.Tensor
     point_features: torch.Tensor
     aux_masks: tuple[torch.Tensor, ...] = ()
+    local_type_logits: torch.Tensor | None = None
+
+    def joint_type_logprob(self) -> torch.Tensor:
+        """(B, Q, T) joint-type log-probabilities: the main head's, or, with a
+        local head, the normalised product of both heads' distributions."""
+        logp = self.type_logits.float().log_softmax(-1)
+        if self.local_type_logits is None:
+            return logp
+        return (logp + self.local_type_logits.float().log_softmax(-1)).log_softmax(-1)
 
 
 class MonoArtNet(nn.Module):
@@ -97,11 +112,13 @@ class MonoArtNet(nn.Module):
         decoder: DualQueryMotionDecoder,
         regressor: ArticulationRegressor,
         tree: KinematicTreePredictor,
+        local_type: LocalTypeHead | None = None,
     ) -> None:
         super().__init__()
         self.cfg = cfg
         self.encoder, self.reasoner, self.decoder = encoder, reasoner, decoder
         self.regressor, self.tree = regressor, tree
+        self.local_type = local_type
 
     def features(
         self, points: torch.Tensor, normals: torch.Tensor, latent: torch.Tensor | None = None
@@ -118,6 +135,9 @@ class MonoArtNet(nn.Module):
         q = self.decoder(h, f_geo, points, lambda qc: self.regressor.mask_logits(qc, h))
         art = self.regressor(q.content, q.position, h, points)
         parents = self.tree(q.part_logits[-1], art["representation"])
+        local = None
+        if self.local_type is not None:
+            local = self.local_type(points, normals, art["masks"])
         return ModelOutput(
             masks=art["masks"],
             confidence=art["confidence"],
@@ -132,6 +152,7 @@ class MonoArtNet(nn.Module):
             centroids=q.position,
             point_features=h,
             aux_masks=q.aux_masks,
+            local_type_logits=local,
         )
 
     def parameter_groups(self) -> dict[str, list[nn.Parameter]]:
@@ -156,4 +177,5 @@ def build_model(cfg: ModelConfig) -> MonoArtNet:
         decoder=DualQueryMotionDecoder(cfg, load_prototypes(cfg.part_classes)),
         regressor=ArticulationRegressor(cfg),
         tree=KinematicTreePredictor(cfg),
+        local_type=LocalTypeHead(cfg) if cfg.local_type else None,
     )

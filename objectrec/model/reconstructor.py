@@ -196,6 +196,7 @@ class _View:
 def _views(out, count: int) -> list[_View]:
     centre, span = out.limits[..., 0], out.limits[..., 1]
     limits = torch.stack([centre - span, centre + span], dim=-1)
+    type_logprob = out.joint_type_logprob()
 
     def np64(t: torch.Tensor) -> np.ndarray:
         return t.float().cpu().numpy().astype(np.float64)
@@ -204,7 +205,7 @@ def _views(out, count: int) -> list[_View]:
         _View(
             masks=np64(out.masks[b]),
             confidence=np64(out.confidence[b].float().sigmoid()),
-            type_logprob=np64(out.type_logits[b].float().log_softmax(-1)),
+            type_logprob=np64(type_logprob[b]),
             axis=np64(out.axis[b]),
             pivot=np64(out.pivot[b]),
             limits=np64(limits[b]),

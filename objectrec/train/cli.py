@@ -3,14 +3,15 @@
     objectrec train --data .scratch/data/train --out runs/monoart \\
         [--steps 150,50,1000,100] [--lr 5e-4] [--batch-size 4] [--points 2048] \\
         [--queries 24] [--decoder-layers 3] [--triplane 24] [--d2 128] [--masked-attention] \\
-        [--no-triplet] [--match-score 1.0] [--local-k 16] [--position-bands 8] \\
-        [--init CHECKPOINT] [--device cpu|cuda] [--threads N] [--amp] [--resume] [-v]
+        [--local-type 384] [--no-triplet] [--match-score 1.0] [--local-k 16] \\
+        [--position-bands 8] [--init CHECKPOINT] [--device cpu|cuda] [--threads N] [--amp] \\
+        [--resume] [-v]
 
-Runs the four stages in order (``--steps`` gives each stage's step count),
-shows a progress bar with the ETA, writes ``OUT/log.csv``, checkpoints to
-``OUT/last/`` (``--resume`` continues from it) and the trained network to
-``OUT/final/``. Exit code 0 on success, 1 on a training error, 2 on bad
-arguments.
+Runs the four stages in order, and a fifth for a local type head (``--steps``
+gives each stage's step count), shows a progress bar with the ETA, writes
+``OUT/log.csv``, checkpoints to ``OUT/last/`` (``--resume`` continues from it)
+and the trained network to ``OUT/final/``. Exit code 0 on success, 1 on a
+training error, 2 on bad arguments.
 """
 
 from __future__ import annotations
@@ -31,7 +32,10 @@ def _parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--data", nargs="+", required=True, help="shard directories")
     p.add_argument("--out", required=True, help="run folder")
-    p.add_argument("--steps", default="150,50,1000,100", help="steps of stages I,II,III,IV")
+    p.add_argument(
+        "--steps", default="150,50,1000,100",
+        help="steps of stages I,II,III,IV[,V] (V: the local type head alone; default 0)",
+    )  # fmt: skip
     p.add_argument("--lr", type=float, default=5e-4, help="base learning rate of every stage")
     p.add_argument("--batch-size", type=int, default=4)
     p.add_argument("--points", type=int, default=2048, help="points per object per step")
@@ -51,6 +55,11 @@ def _parser() -> argparse.ArgumentParser:
         "--masked-attention", action="store_true",
         help="bias each decoder block's cross-attention towards its queries' masks, gated from 0 "
         "(ModelConfig.masked_attention; kept when --init's has it)",
+    )  # fmt: skip
+    p.add_argument(
+        "--local-type", type=int, default=None, metavar="K",
+        help="a local joint-type head reading K points of each part's neighbourhood "
+        "(ModelConfig.local_type; default: --init's, or 0: none)",
     )  # fmt: skip
     p.add_argument(
         "--no-triplet", action="store_true", help="ablation: no triplet loss in any stage"
@@ -96,8 +105,12 @@ def _stages(args: argparse.Namespace):
         steps = [int(x) for x in args.steps.split(",")]
     except ValueError:
         steps = []
-    if len(steps) != 4:
-        raise ValueError(f"--steps: expected four comma-separated integers, got {args.steps!r}")
+    if len(steps) == 4:
+        steps.append(0)
+    if len(steps) != 5:
+        raise ValueError(
+            f"--steps: expected four or five comma-separated integers, got {args.steps!r}"
+        )
     stages = []
     for stage, n in zip(default_stages(lr=args.lr), steps, strict=True):
         ratio = n / max(stage.steps, 1)
@@ -148,6 +161,8 @@ def main(argv: list[str] | None = None) -> int:
             model_cfg = replace(model_cfg, position_bands=args.position_bands)
         if args.masked_attention:
             model_cfg = replace(model_cfg, masked_attention=True)
+        if args.local_type is not None:
+            model_cfg = replace(model_cfg, local_type=args.local_type)
     except (ValueError, KeyError, OSError, CheckpointError) as e:
         sys.stderr.write(f"objectrec train: {e}\n")
         return 2

@@ -19,6 +19,7 @@ LOSS_TERMS: tuple[str, ...] = (
     "origin",
     "limits",
     "structure",
+    "local_type",
 )
 """Every named loss term (see :class:`~objectrec.train.criterion.SetCriterion`)."""
 
@@ -26,7 +27,7 @@ MOTION_TERMS: tuple[str, ...] = ("type", "axis", "origin", "limits")
 """The terms of ℓ_motion, whose weight is ramped up in stage III."""
 
 MODULE_GROUP_NAMES: tuple[str, ...] = (
-    "encoder", "reasoner", "query_init", "decoder", "regressor", "tree",
+    "encoder", "reasoner", "query_init", "decoder", "regressor", "tree", "local",
 )  # fmt: skip
 
 
@@ -64,13 +65,18 @@ def default_stages(scale: float = 1.0, lr: float = 5e-4) -> tuple[StageConfig, .
     """The paper's four stages (App. A.2), ``scale`` x 1000 steps in the paper's
     epoch proportions 100 : 20 : 100 : 30 ... compressed: stage III gets the
     largest share here, since it is where the parts and joints are learnt.
+
+    A fifth, V, is not the paper's: the local type head
+    (``ModelConfig.local_type``) learns alone on the masks of the network
+    trained before it, frozen. It learns in stage III too; a network without
+    such a head skips its term (see :func:`objectrec.train.loop.train`).
     """
 
     def n(x: float) -> int:
         return max(1, round(x * scale))
 
     motion = ("type", "axis", "origin", "limits")
-    stage3 = ("triplet", "mask_focal", "mask_dice", "score", "part_class", *motion)
+    stage3 = ("triplet", "mask_focal", "mask_dice", "score", "part_class", *motion, "local_type")
     return (
         StageConfig("I", n(150), ("triplet",), ("encoder", "reasoner"), lr, n(20)),
         StageConfig("II", n(50), ("category",), ("query_init",), lr, n(10)),
@@ -78,12 +84,13 @@ def default_stages(scale: float = 1.0, lr: float = 5e-4) -> tuple[StageConfig, .
             "III",
             n(1000),
             stage3,
-            ("encoder", "reasoner", "query_init", "decoder", "regressor"),
+            ("encoder", "reasoner", "query_init", "decoder", "regressor", "local"),
             lr,
             n(50),
             motion_ramp=n(400),
         ),
         StageConfig("IV", n(100), ("structure",), ("tree",), lr, n(10)),
+        StageConfig("V", n(100), ("local_type",), ("local",), lr, n(10)),
     )
 
 

@@ -16,7 +16,9 @@ computes every requested term by name (``loss_<group>`` methods, selected by
   predicted axis's sign, since the axis term is unsigned): ℓ_motion on
   matched queries;
 - ``structure``: CE of the parent of each matched query over the queries and
-  the root candidate.
+  the root candidate;
+- ``local_type``: CE of the local type head's logits of matched queries (a
+  network with the head only).
 """
 
 from __future__ import annotations
@@ -41,6 +43,7 @@ _GROUPS: dict[str, tuple[str, ...]] = {
     "part_class": ("part_class",),
     "motion": MOTION_TERMS,
     "structure": ("structure",),
+    "local_type": ("local_type",),
 }
 
 
@@ -212,6 +215,15 @@ class SetCriterion:
         else:
             values["limits"] = zero
         return values
+
+    def loss_local_type(self, out: ModelOutput, batch: Batch, matches) -> dict[str, torch.Tensor]:
+        """Joint type CE of the local head, on its own: the two heads are
+        experts trained apart and multiplied at inference."""
+        if out.local_type_logits is None:
+            raise ValueError("loss term local_type: the network has no local type head")
+        pred = torch.cat([out.local_type_logits[b, q] for b, (q, _) in enumerate(matches)])
+        true = torch.cat([batch.parts[b].joint_type[p] for b, (_, p) in enumerate(matches)])
+        return {"local_type": F.cross_entropy(pred.float(), true)}
 
     def loss_structure(self, out: ModelOutput, batch: Batch, matches) -> dict[str, torch.Tensor]:
         """CE of each matched query's parent among the Q queries and the root (index Q)."""

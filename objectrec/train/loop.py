@@ -132,6 +132,16 @@ def _inherited_options(init: str | Path | None) -> dict | None:
     return {**options, "inherited_from": str(init)} if options else None
 
 
+def _without_local_head(cfg: TrainConfig) -> TrainConfig:
+    """``cfg`` for a network without a local type head: its term leaves every
+    stage, and a stage left with no term runs no step."""
+    stages = []
+    for stage in cfg.stages:
+        losses = tuple(t for t in stage.losses if t != "local_type")
+        stages.append(replace(stage, losses=losses, steps=stage.steps if losses else 0))
+    return replace(cfg, stages=tuple(stages))
+
+
 def _crease_share(roots: Sequence[str | Path]) -> float:
     """The ``crease_share`` every dataset in ``roots`` was sampled with (they must agree).
 
@@ -186,6 +196,8 @@ def train(
         if init is not None:
             new = load_weights(model, init, partial=True)
             log.info("warm start from %s (%d new tensors)", init, len(new))
+    if not model_cfg.local_type:
+        cfg = _without_local_head(cfg)
     if cfg.threads > 0:
         torch.set_num_threads(cfg.threads)
     device = torch.device(cfg.device)
@@ -235,8 +247,15 @@ def train(
         for si in range(start_stage, len(cfg.stages)):
             stage = cfg.stages[si]
             params = _set_trainable(model, stage.trainable)
-            opt = _optimizer(params, cfg, stage.lr)
             first = start_step if si == start_stage else 0
+            if not params:  # stage V of a network without a local head
+                if stage.steps > first:
+                    raise ValueError(
+                        f"stage {stage.name}: its module groups {stage.trainable} "
+                        "have no parameters"
+                    )
+                continue
+            opt = _optimizer(params, cfg, stage.lr)
             if first > 0:
                 _load_optimizer(last / "optimizer.safetensors", model, opt)
             features_only = set(stage.losses) == {"triplet"}

@@ -242,6 +242,61 @@ def test_masked_attention_warm_starts_and_reads_only_the_mask(tmp_path):
         load_weights(build_model(replace(TINY, masked_attention=True)), tmp_path)
 
 
+def test_local_type_head_reads_only_the_neighbourhood_of_its_part(tmp_path):
+    """The local type head sees the points of a query's mask and those around
+    it, nothing else: moving points far from the part leaves its logits alone,
+    moving the part's own points changes them. A warm start into a network
+    with the head keeps every other output, and the joint-type distribution
+    becomes the normalised product of both heads'."""
+    from dataclasses import replace
+
+    from objectrec.model.checkpoint import load_weights
+    from objectrec.model.kinematic import LocalTypeHead
+
+    torch.manual_seed(0)
+    cfg = replace(TINY, local_type=32)
+    head = LocalTypeHead(cfg).eval()
+    M = 400
+    points = torch.rand(1, M, 3) - 0.5
+    points[0, :40] = 0.3 + 0.05 * torch.rand(40, 3)  # a small part in a corner
+    normals = torch.nn.functional.normalize(torch.randn(1, M, 3), dim=-1)
+    logits = torch.full((1, 2, M), -30.0)
+    logits[0, 0, :40] = 30.0  # query 0: the part; query 1: nothing
+    base = head(points, normals, logits)
+    assert base.shape == (1, 2, len(cfg.joint_types))
+    torch.testing.assert_close(head(points, normals, logits), base)  # seeded in eval mode
+    feats = head.neighbourhood(points, normals, logits)
+    assert feats.shape == (1, 2, 32, 8)
+    assert (feats[0, 0, :16, 6] > 0.5).all() and (feats[0, 0, 16:, 6] < 0.5).all()
+    # far points: further than 1.5 x the half-extent + 0.06 from the part's centre
+    far = (points[0] < 0.1).any(-1)
+    far[:40] = False
+    moved = points.clone()
+    moved[0, far] = moved[0, far] * 0.5 - 0.2
+    torch.testing.assert_close(head(moved, normals, logits)[0, 0], base[0, 0])
+    moved = points.clone()
+    moved[0, :40, 2] += 0.03  # the part itself
+    assert (head(moved, normals, logits)[0, 0] - base[0, 0]).abs().max() > 1e-4
+
+    plain = build_model(TINY).eval()
+    save_checkpoint(tmp_path, plain)
+    local = build_model(cfg).eval()
+    new = load_weights(local, tmp_path, partial=True)
+    assert new and all(name.startswith("local_type.") for name in new)
+    p, n = _points(B=1)
+    a, b = plain(p, n), local(p, n)
+    for field in ("masks", "confidence", "type_logits", "axis", "pivot", "parent_logits"):
+        torch.testing.assert_close(getattr(a, field), getattr(b, field), msg=field)
+    assert a.local_type_logits is None
+    torch.testing.assert_close(a.joint_type_logprob(), a.type_logits.log_softmax(-1))
+    product = b.type_logits.softmax(-1) * b.local_type_logits.softmax(-1)
+    torch.testing.assert_close(
+        b.joint_type_logprob().exp(), product / product.sum(-1, keepdim=True)
+    )
+    with pytest.raises(ValueError, match="local_type"):
+        replace(TINY, local_type=7)
+
+
 def test_latent_plugs_in():
     """A voxel latent from elsewhere (TRELLIS) replaces the encoder's."""
     torch.manual_seed(0)

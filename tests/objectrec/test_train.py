@@ -5,6 +5,7 @@ from __future__ import annotations
 import csv
 import dataclasses
 import itertools
+import math
 
 import numpy as np
 import pytest
@@ -516,3 +517,50 @@ def test_cli_warm_start_deepens_the_decoder(shards, tmp_path):
     assert load_checkpoint(tmp_path / "again" / "final").cfg.masked_attention
     assert not load_checkpoint(finer / "final").cfg.masked_attention
     assert main([*args, *init, "--decoder-layers", "1", "--out", str(tmp_path / "x")]) == 2
+
+
+def test_stage_five_trains_the_local_type_head_alone(shards, tmp_path):
+    """--local-type adds the head to a warm start; stage V changes its weights
+    and no other, and its loss term is finite. A network without the head
+    skips stage V; five --steps need four or five numbers."""
+    from safetensors.torch import load_file
+
+    from objectrec.model import load_checkpoint
+
+    args = ["--data", str(shards), "--batch-size", "2", "--points", "256"]
+    tiny = ["--queries", "4", "--d2", "32", "--triplane", "8", "--decoder-layers", "1"]
+    first = tmp_path / "first"
+    assert main([*args, *tiny, "--steps", "0,0,1,0,3", "--out", str(first)]) == 0
+    assert load_checkpoint(first / "final").cfg.local_type == 0
+    rows = (first / "log.csv").read_text().splitlines()
+    assert not any(",V," in row for row in rows)  # no head: stage V runs no step
+    local = tmp_path / "local"
+    init = ["--init", str(first / "final"), "--local-type", "16"]
+    assert main([*args, *init, "--steps", "0,0,0,0,3", "--out", str(local)]) == 0
+    before = load_file(str(first / "final" / "model.safetensors"))
+    after = load_file(str(local / "final" / "model.safetensors"))
+    assert set(after) - set(before) and all(
+        k.startswith("local_type.") for k in set(after) - set(before)
+    )
+    for name, value in before.items():
+        torch.testing.assert_close(after[name], value, msg=name)
+    untrained = tmp_path / "untrained"  # same seed, no step of stage V
+    assert main([*args, *init, "--steps", "0,0,0,0,0", "--out", str(untrained)]) == 0
+    fresh = load_file(str(untrained / "final" / "model.safetensors"))
+    assert any(not torch.equal(fresh[k], after[k]) for k in set(after) - set(before))
+    net = load_checkpoint(local / "final")
+    assert net.cfg.local_type == 16
+    header, *rows = (local / "log.csv").read_text().splitlines()
+    column = header.split(",").index("local_type")
+    assert rows and all(math.isfinite(float(r.split(",")[column])) for r in rows)
+    again = tmp_path / "again"  # kept without the flag: it is the init's
+    assert (
+        main([*args, "--init", str(local / "final"), "--steps", "0,0,1,0", "--out", str(again)])
+        == 0
+    )
+    assert load_checkpoint(again / "final").cfg.local_type == 16
+    assert main([*args, "--steps", "0,0,1", "--out", str(tmp_path / "bad")]) == 2
+    assert (
+        main([*args, "--local-type", "7", "--steps", "0,0,1,0", "--out", str(tmp_path / "odd")])
+        == 2
+    )
