@@ -8,8 +8,9 @@ Shapes (B objects, M points, Q queries, N_c part classes, T joint types):
 - confidence (B, Q) logit from Q_c; joint type (B, Q, T) logits; axis
   (B, Q, 3) unit; pivot = Q_p + Δ_o (B, Q, 3); limits (B, Q, 2) as
   (centre, span ≥ 0);
-- with ``ModelConfig.local_type`` = K > 0, local joint-type logits (B, Q, T)
-  from K points of each query's neighbourhood alone (:class:`LocalTypeHead`);
+- with ``ModelConfig.local_motion`` = K > 0, joint-type logits (B, Q, T) and
+  per-type axes, pivots and limits (B, Q, T, ·) from K points of each query's
+  neighbourhood alone (:class:`LocalMotionHead`);
 - parent logits (B, Q, Q + 1): entry (i, j) scores part j as the parent of
   part i, ``s_iᵀ C s_j`` with s = softmax(S_p^L) plus a bilinear term of the
   query representations; column Q is the learnable root candidate; the
@@ -24,7 +25,7 @@ from torch import nn
 
 from .config import ModelConfig
 
-__all__ = ["ArticulationRegressor", "KinematicTreePredictor", "LocalTypeHead"]
+__all__ = ["ArticulationRegressor", "KinematicTreePredictor", "LocalMotionHead"]
 
 
 def _mlp(cin: int, hidden: int, cout: int) -> nn.Sequential:
@@ -73,8 +74,8 @@ class ArticulationRegressor(nn.Module):
         }
 
 
-class LocalTypeHead(nn.Module):
-    """Joint-type logits (B, Q, T) of each query from its part's neighbourhood alone.
+class LocalMotionHead(nn.Module):
+    """A second motion head that reads only each query's part and its surroundings.
 
     Each query's part is its mask, σ(logit) > 0.5, with mask-weighted centre c
     and half-extent e = √3 × the weighted spread per axis (a box's). K/2 points
@@ -82,9 +83,11 @@ class LocalTypeHead(nn.Module):
     it (|x - c| ≤ 1.5 e + 0.06 per axis), with replacement. Each point enters
     as (x - c) / s, its normal, its mask probability and log s, with
     s = 1.5 max(e) + 0.03; a PointNet (shared MLP, max and mean pool) maps them
-    to logits. Nothing global enters: not the point features H, not c, so that
-    a part the training data only showed in other objects is read by its own
-    shape and the body around its joint. No gradient reaches the masks.
+    to joint-type logits (B, Q, T) and, for every type, an axis (B, Q, T, 3), a
+    pivot c + s Δ (B, Q, T, 3) and limits (centre, span ≥ 0) (B, Q, T, 2).
+    Nothing global enters: not the point features H, not c, so that a part the
+    training data only showed in other objects is read by its own shape and the
+    body around its joint. No gradient reaches the masks.
 
     The draw is random in training and seeded (0) in eval mode, so that
     inference is deterministic.
@@ -94,17 +97,20 @@ class LocalTypeHead(nn.Module):
 
     def __init__(self, cfg: ModelConfig) -> None:
         super().__init__()
-        self.points = cfg.local_type
+        self.points = cfg.local_motion
+        self.types = len(cfg.joint_types)
         self.point = nn.Sequential(
             nn.Linear(self._FEATURES, 64), nn.GELU(), nn.Linear(64, 128), nn.GELU(),
             nn.Linear(128, 256),
         )  # fmt: skip
-        self.head = _mlp(512, 128, len(cfg.joint_types))
+        self.type_head = _mlp(512, 128, self.types)
+        self.motion_head = _mlp(512, 256, self.types * 8)
 
     def neighbourhood(
         self, points: torch.Tensor, normals: torch.Tensor, masks: torch.Tensor
-    ) -> torch.Tensor:
-        """(B, M, 3), (B, M, 3), mask logits (B, Q, M) -> features (B, Q, K, 8)."""
+    ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """(B, M, 3), (B, M, 3), mask logits (B, Q, M) -> (features (B, Q, K, 8),
+        centres c (B, Q, 3), scales s (B, Q, 1))."""
         B, Q, M = masks.shape
         points, normals = points.float(), normals.float()
         w = masks.detach().float().sigmoid()
@@ -135,7 +141,7 @@ class LocalTypeHead(nn.Module):
         def take(x: torch.Tensor) -> torch.Tensor:  # (B, Q, M, C) -> (B, Q, K, C)
             return x.gather(2, idx[..., None].expand(-1, -1, -1, x.shape[-1]))
 
-        return torch.cat(
+        features = torch.cat(
             [
                 take(rel) / scale[:, :, None],
                 take(normals[:, None].expand(B, Q, M, 3)),
@@ -144,10 +150,22 @@ class LocalTypeHead(nn.Module):
             ],
             dim=-1,
         )
+        return features, centre, scale
 
-    def forward(self, points: torch.Tensor, normals: torch.Tensor, masks: torch.Tensor):
-        h = self.point(self.neighbourhood(points, normals, masks))
-        return self.head(torch.cat([h.amax(2), h.mean(2)], dim=-1))
+    def forward(
+        self, points: torch.Tensor, normals: torch.Tensor, masks: torch.Tensor
+    ) -> dict[str, torch.Tensor]:
+        features, centre, scale = self.neighbourhood(points, normals, masks)
+        h = self.point(features)
+        z = torch.cat([h.amax(2), h.mean(2)], dim=-1)
+        B, Q, _ = z.shape
+        m = self.motion_head(z).view(B, Q, self.types, 8)
+        return {
+            "type_logits": self.type_head(z),
+            "axis": F.normalize(m[..., :3], dim=-1, eps=1e-6),
+            "pivot": centre[:, :, None] + scale[:, :, None] * m[..., 3:6],
+            "limits": torch.stack([m[..., 6], F.softplus(m[..., 7])], dim=-1),
+        }
 
 
 class KinematicTreePredictor(nn.Module):

@@ -194,9 +194,9 @@ class _View:
 
 
 def _views(out, count: int) -> list[_View]:
-    centre, span = out.limits[..., 0], out.limits[..., 1]
+    type_logprob, axis, pivot, limits = out.joint_motion()
+    centre, span = limits[..., 0], limits[..., 1]
     limits = torch.stack([centre - span, centre + span], dim=-1)
-    type_logprob = out.joint_type_logprob()
 
     def np64(t: torch.Tensor) -> np.ndarray:
         return t.float().cpu().numpy().astype(np.float64)
@@ -206,8 +206,8 @@ def _views(out, count: int) -> list[_View]:
             masks=np64(out.masks[b]),
             confidence=np64(out.confidence[b].float().sigmoid()),
             type_logprob=np64(type_logprob[b]),
-            axis=np64(out.axis[b]),
-            pivot=np64(out.pivot[b]),
+            axis=np64(axis[b]),
+            pivot=np64(pivot[b]),
             limits=np64(limits[b]),
             part_logprob=np64(out.part_logits[b].float().log_softmax(-1)),
             parent_logprob=np64(out.parent_logits[b].float().log_softmax(-1)),

@@ -3,11 +3,11 @@
     objectrec train --data .scratch/data/train --out runs/monoart \\
         [--steps 150,50,1000,100] [--lr 5e-4] [--batch-size 4] [--points 2048] \\
         [--queries 24] [--decoder-layers 3] [--triplane 24] [--d2 128] [--masked-attention] \\
-        [--local-type 384] [--no-triplet] [--match-score 1.0] [--local-k 16] \\
+        [--local-motion 384] [--no-triplet] [--match-score 1.0] [--local-k 16] \\
         [--position-bands 8] [--init CHECKPOINT] [--device cpu|cuda] [--threads N] [--amp] \\
         [--resume] [-v]
 
-Runs the four stages in order, and a fifth for a local type head (``--steps``
+Runs the four stages in order, and a fifth for a local motion head (``--steps``
 gives each stage's step count), shows a progress bar with the ETA, writes
 ``OUT/log.csv``, checkpoints to ``OUT/last/`` (``--resume`` continues from it)
 and the trained network to ``OUT/final/``. Exit code 0 on success, 1 on a
@@ -34,7 +34,7 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--out", required=True, help="run folder")
     p.add_argument(
         "--steps", default="150,50,1000,100",
-        help="steps of stages I,II,III,IV[,V] (V: the local type head alone; default 0)",
+        help="steps of stages I,II,III,IV[,V] (V: the local motion head alone; default 0)",
     )  # fmt: skip
     p.add_argument("--lr", type=float, default=5e-4, help="base learning rate of every stage")
     p.add_argument("--batch-size", type=int, default=4)
@@ -57,9 +57,9 @@ def _parser() -> argparse.ArgumentParser:
         "(ModelConfig.masked_attention; kept when --init's has it)",
     )  # fmt: skip
     p.add_argument(
-        "--local-type", type=int, default=None, metavar="K",
-        help="a local joint-type head reading K points of each part's neighbourhood "
-        "(ModelConfig.local_type; default: --init's, or 0: none)",
+        "--local-motion", type=int, default=None, metavar="K",
+        help="a local motion head reading K points of each part's neighbourhood "
+        "(ModelConfig.local_motion; default: --init's, or 0: none)",
     )  # fmt: skip
     p.add_argument(
         "--no-triplet", action="store_true", help="ablation: no triplet loss in any stage"
@@ -161,8 +161,8 @@ def main(argv: list[str] | None = None) -> int:
             model_cfg = replace(model_cfg, position_bands=args.position_bands)
         if args.masked_attention:
             model_cfg = replace(model_cfg, masked_attention=True)
-        if args.local_type is not None:
-            model_cfg = replace(model_cfg, local_type=args.local_type)
+        if args.local_motion is not None:
+            model_cfg = replace(model_cfg, local_motion=args.local_motion)
     except (ValueError, KeyError, OSError, CheckpointError) as e:
         sys.stderr.write(f"objectrec train: {e}\n")
         return 2

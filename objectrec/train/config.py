@@ -5,7 +5,14 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass, field, fields, replace
 from typing import Any
 
-__all__ = ["LOSS_TERMS", "MODULE_GROUP_NAMES", "StageConfig", "TrainConfig", "default_stages"]
+__all__ = [
+    "LOCAL_TERMS",
+    "LOSS_TERMS",
+    "MODULE_GROUP_NAMES",
+    "StageConfig",
+    "TrainConfig",
+    "default_stages",
+]
 
 LOSS_TERMS: tuple[str, ...] = (
     "triplet",
@@ -20,11 +27,17 @@ LOSS_TERMS: tuple[str, ...] = (
     "limits",
     "structure",
     "local_type",
+    "local_axis",
+    "local_origin",
+    "local_limits",
 )
 """Every named loss term (see :class:`~objectrec.train.criterion.SetCriterion`)."""
 
 MOTION_TERMS: tuple[str, ...] = ("type", "axis", "origin", "limits")
 """The terms of ℓ_motion, whose weight is ramped up in stage III."""
+
+LOCAL_TERMS: tuple[str, ...] = ("local_type", "local_axis", "local_origin", "local_limits")
+"""ℓ_motion of the local motion head (``ModelConfig.local_motion``), not ramped."""
 
 MODULE_GROUP_NAMES: tuple[str, ...] = (
     "encoder", "reasoner", "query_init", "decoder", "regressor", "tree", "local",
@@ -66,17 +79,17 @@ def default_stages(scale: float = 1.0, lr: float = 5e-4) -> tuple[StageConfig, .
     epoch proportions 100 : 20 : 100 : 30 ... compressed: stage III gets the
     largest share here, since it is where the parts and joints are learnt.
 
-    A fifth, V, is not the paper's: the local type head
-    (``ModelConfig.local_type``) learns alone on the masks of the network
+    A fifth, V, is not the paper's: the local motion head
+    (``ModelConfig.local_motion``) learns alone on the masks of the network
     trained before it, frozen. It learns in stage III too; a network without
-    such a head skips its term (see :func:`objectrec.train.loop.train`).
+    such a head skips its terms (see :func:`objectrec.train.loop.train`).
     """
 
     def n(x: float) -> int:
         return max(1, round(x * scale))
 
     motion = ("type", "axis", "origin", "limits")
-    stage3 = ("triplet", "mask_focal", "mask_dice", "score", "part_class", *motion, "local_type")
+    stage3 = ("triplet", "mask_focal", "mask_dice", "score", "part_class", *motion, *LOCAL_TERMS)
     return (
         StageConfig("I", n(150), ("triplet",), ("encoder", "reasoner"), lr, n(20)),
         StageConfig("II", n(50), ("category",), ("query_init",), lr, n(10)),
@@ -90,7 +103,7 @@ def default_stages(scale: float = 1.0, lr: float = 5e-4) -> tuple[StageConfig, .
             motion_ramp=n(400),
         ),
         StageConfig("IV", n(100), ("structure",), ("tree",), lr, n(10)),
-        StageConfig("V", n(100), ("local_type",), ("local",), lr, n(10)),
+        StageConfig("V", n(100), LOCAL_TERMS, ("local",), lr, n(10)),
     )
 
 

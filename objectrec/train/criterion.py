@@ -17,8 +17,9 @@ computes every requested term by name (``loss_<group>`` methods, selected by
   matched queries;
 - ``structure``: CE of the parent of each matched query over the queries and
   the root candidate;
-- ``local_type``: CE of the local type head's logits of matched queries (a
-  network with the head only).
+- ``local_type``, ``local_axis``, ``local_origin``, ``local_limits``: the
+  motion terms of the local motion head (a network with the head only), its
+  axis, pivot and limits read for the true joint type.
 """
 
 from __future__ import annotations
@@ -30,7 +31,7 @@ import torch.nn.functional as F
 
 from objectrec.model.network import ModelOutput
 
-from .config import MOTION_TERMS, TrainConfig
+from .config import LOCAL_TERMS, MOTION_TERMS, TrainConfig
 from .matcher import HungarianMatcher
 from .targets import Batch
 
@@ -43,7 +44,7 @@ _GROUPS: dict[str, tuple[str, ...]] = {
     "part_class": ("part_class",),
     "motion": MOTION_TERMS,
     "structure": ("structure",),
-    "local_type": ("local_type",),
+    "local": LOCAL_TERMS,
 }
 
 
@@ -178,52 +179,24 @@ class SetCriterion:
 
     def loss_motion(self, out: ModelOutput, batch: Batch, matches) -> dict[str, torch.Tensor]:
         """Joint type CE, unsigned-cosine axis, L1 origin (angular), L1 centre/span (limited)."""
+        pred = {
+            f: _gather(getattr(out, f), matches) for f in ("type_logits", "axis", "pivot", "limits")
+        }
+        return _motion_terms(pred, _true_motion(batch, matches))
 
-        def gather(field: str, pred: bool):
-            if pred:
-                return torch.cat([getattr(out, field)[b, q] for b, (q, _) in enumerate(matches)])
-            return torch.cat(
-                [getattr(batch.parts[b], field)[p] for b, (_, p) in enumerate(matches)]
-            )
-
-        jtype = gather("joint_type", False)
-        zero = out.axis.sum() * 0
-        values = {"type": F.cross_entropy(gather("type_logits", True).float(), jtype)}
-        movable = jtype != 0
-        angular = (jtype == 1) | (jtype == 3)
-        a_pred, a_true = gather("axis", True).float(), gather("axis", False)
-        cos = (F.normalize(a_pred, dim=-1) * F.normalize(a_true, dim=-1)).sum(-1)
-        values["axis"] = (1 - cos.abs())[movable].mean() if movable.any() else zero
-        # The axis loss is unsigned, but limits are signed along the axis: a
-        # joint about -a moving over [-hi, -lo] is the joint about a over
-        # [lo, hi]. Express the true limits along the predicted axis's sign,
-        # so a drawer predicted with a flipped axis still opens outwards.
-        flip = (cos.detach() < 0)[:, None]
-        o_pred, o_true = gather("pivot", True).float(), gather("pivot", False)
-        values["origin"] = (
-            (o_pred - o_true).abs().sum(-1)[angular].mean() if angular.any() else zero
-        )
-        lim_true = gather("limits", False)
-        lim_true = torch.where(flip, -lim_true.flip(-1), lim_true)
-        limited = torch.isfinite(lim_true).all(-1) & movable
-        if limited.any():
-            lo, hi = lim_true[limited, 0], lim_true[limited, 1]
-            target = torch.stack([(lo + hi) / 2, (hi - lo) / 2], dim=-1)
-            values["limits"] = (
-                (gather("limits", True).float()[limited] - target).abs().sum(-1).mean()
-            )
-        else:
-            values["limits"] = zero
-        return values
-
-    def loss_local_type(self, out: ModelOutput, batch: Batch, matches) -> dict[str, torch.Tensor]:
-        """Joint type CE of the local head, on its own: the two heads are
-        experts trained apart and multiplied at inference."""
+    def loss_local(self, out: ModelOutput, batch: Batch, matches) -> dict[str, torch.Tensor]:
+        """The same terms for the local motion head, its axis, pivot and limits
+        read for the true joint type. They are apart from the main head's: the
+        two heads are experts trained separately and combined only at
+        inference (:meth:`~objectrec.model.network.ModelOutput.joint_motion`)."""
         if out.local_type_logits is None:
-            raise ValueError("loss term local_type: the network has no local type head")
-        pred = torch.cat([out.local_type_logits[b, q] for b, (q, _) in enumerate(matches)])
-        true = torch.cat([batch.parts[b].joint_type[p] for b, (_, p) in enumerate(matches)])
-        return {"local_type": F.cross_entropy(pred.float(), true)}
+            raise ValueError("loss terms local_*: the network has no local motion head")
+        true = _true_motion(batch, matches)
+        rows = torch.arange(len(true["joint_type"]), device=true["joint_type"].device)
+        pred = {"type_logits": _gather(out.local_type_logits, matches)}
+        for name in ("axis", "pivot", "limits"):
+            pred[name] = _gather(getattr(out, f"local_{name}"), matches)[rows, true["joint_type"]]
+        return {f"local_{k}": v for k, v in _motion_terms(pred, true).items()}
 
     def loss_structure(self, out: ModelOutput, batch: Batch, matches) -> dict[str, torch.Tensor]:
         """CE of each matched query's parent among the Q queries and the root (index Q)."""
@@ -242,3 +215,44 @@ class SetCriterion:
             return {"structure": out.parent_logits.sum() * 0}
         x = x[keep].masked_fill(torch.isinf(x[keep]), -1e4)
         return {"structure": F.cross_entropy(x, t[keep])}
+
+
+def _gather(x: torch.Tensor, matches) -> torch.Tensor:
+    """Rows of the matched queries of every object, concatenated."""
+    return torch.cat([x[b, q] for b, (q, _) in enumerate(matches)])
+
+
+def _true_motion(batch: Batch, matches) -> dict[str, torch.Tensor]:
+    return {
+        field: torch.cat([getattr(batch.parts[b], field)[p] for b, (_, p) in enumerate(matches)])
+        for field in ("joint_type", "axis", "pivot", "limits")
+    }
+
+
+def _motion_terms(pred: dict[str, torch.Tensor], true: dict[str, torch.Tensor]):
+    """ℓ_motion of matched predictions ``type_logits``, ``axis``, ``pivot``,
+    ``limits`` against the true ``joint_type``, ``axis``, ``pivot``, ``limits``."""
+    jtype = true["joint_type"]
+    zero = pred["axis"].sum() * 0
+    values = {"type": F.cross_entropy(pred["type_logits"].float(), jtype)}
+    movable = jtype != 0
+    angular = (jtype == 1) | (jtype == 3)
+    a_pred, a_true = pred["axis"].float(), true["axis"]
+    cos = (F.normalize(a_pred, dim=-1) * F.normalize(a_true, dim=-1)).sum(-1)
+    values["axis"] = (1 - cos.abs())[movable].mean() if movable.any() else zero
+    # The axis loss is unsigned, but limits are signed along the axis: a
+    # joint about -a moving over [-hi, -lo] is the joint about a over
+    # [lo, hi]. Express the true limits along the predicted axis's sign,
+    # so a drawer predicted with a flipped axis still opens outwards.
+    flip = (cos.detach() < 0)[:, None]
+    o_pred, o_true = pred["pivot"].float(), true["pivot"]
+    values["origin"] = (o_pred - o_true).abs().sum(-1)[angular].mean() if angular.any() else zero
+    lim_true = torch.where(flip, -true["limits"].flip(-1), true["limits"])
+    limited = torch.isfinite(lim_true).all(-1) & movable
+    if limited.any():
+        lo, hi = lim_true[limited, 0], lim_true[limited, 1]
+        target = torch.stack([(lo + hi) / 2, (hi - lo) / 2], dim=-1)
+        values["limits"] = (pred["limits"].float()[limited] - target).abs().sum(-1).mean()
+    else:
+        values["limits"] = zero
+    return values

@@ -36,7 +36,7 @@ from objectrec.model.config import ModelConfig
 from objectrec.model.network import MonoArtNet, build_model
 from objectrec.model.reconstructor import RECORDED_OPTIONS
 
-from .config import LOSS_TERMS, StageConfig, TrainConfig
+from .config import LOCAL_TERMS, LOSS_TERMS, StageConfig, TrainConfig
 from .criterion import SetCriterion
 from .targets import Batch, TrainingSet, collate_parts
 
@@ -133,11 +133,11 @@ def _inherited_options(init: str | Path | None) -> dict | None:
 
 
 def _without_local_head(cfg: TrainConfig) -> TrainConfig:
-    """``cfg`` for a network without a local type head: its term leaves every
+    """``cfg`` for a network without a local motion head: its terms leave every
     stage, and a stage left with no term runs no step."""
     stages = []
     for stage in cfg.stages:
-        losses = tuple(t for t in stage.losses if t != "local_type")
+        losses = tuple(t for t in stage.losses if t not in LOCAL_TERMS)
         stages.append(replace(stage, losses=losses, steps=stage.steps if losses else 0))
     return replace(cfg, stages=tuple(stages))
 
@@ -196,7 +196,7 @@ def train(
         if init is not None:
             new = load_weights(model, init, partial=True)
             log.info("warm start from %s (%d new tensors)", init, len(new))
-    if not model_cfg.local_type:
+    if not model_cfg.local_motion:
         cfg = _without_local_head(cfg)
     if cfg.threads > 0:
         torch.set_num_threads(cfg.threads)
@@ -248,7 +248,7 @@ def train(
             stage = cfg.stages[si]
             params = _set_trainable(model, stage.trainable)
             first = start_step if si == start_stage else 0
-            if not params:  # stage V of a network without a local head
+            if not params:  # stage V of a network without a local motion head
                 if stage.steps > first:
                     raise ValueError(
                         f"stage {stage.name}: its module groups {stage.trainable} "

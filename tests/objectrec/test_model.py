@@ -242,30 +242,32 @@ def test_masked_attention_warm_starts_and_reads_only_the_mask(tmp_path):
         load_weights(build_model(replace(TINY, masked_attention=True)), tmp_path)
 
 
-def test_local_type_head_reads_only_the_neighbourhood_of_its_part(tmp_path):
-    """The local type head sees the points of a query's mask and those around
-    it, nothing else: moving points far from the part leaves its logits alone,
-    moving the part's own points changes them. A warm start into a network
-    with the head keeps every other output, and the joint-type distribution
-    becomes the normalised product of both heads'."""
+def test_local_motion_head_reads_only_the_neighbourhood_of_its_part(tmp_path):
+    """The local motion head sees the points of a query's mask and those around
+    it, nothing else: moving points far from the part leaves its outputs alone,
+    moving the part's own points changes them, and moving the whole part with
+    its surroundings moves its pivots with it and nothing else."""
     from dataclasses import replace
 
-    from objectrec.model.checkpoint import load_weights
-    from objectrec.model.kinematic import LocalTypeHead
+    from objectrec.model.kinematic import LocalMotionHead
 
     torch.manual_seed(0)
-    cfg = replace(TINY, local_type=32)
-    head = LocalTypeHead(cfg).eval()
+    cfg = replace(TINY, local_motion=32)
+    head = LocalMotionHead(cfg).eval()
     M = 400
     points = torch.rand(1, M, 3) - 0.5
     points[0, :40] = 0.3 + 0.05 * torch.rand(40, 3)  # a small part in a corner
+    points[0, 40:60] = 0.3 + 0.05 * torch.rand(20, 3) + torch.tensor([0.06, 0.0, 0.0])  # beside it
     normals = torch.nn.functional.normalize(torch.randn(1, M, 3), dim=-1)
     logits = torch.full((1, 2, M), -30.0)
     logits[0, 0, :40] = 30.0  # query 0: the part; query 1: nothing
     base = head(points, normals, logits)
-    assert base.shape == (1, 2, len(cfg.joint_types))
+    T = len(cfg.joint_types)
+    shapes = {"type_logits": (1, 2, T), "axis": (1, 2, T, 3), "pivot": (1, 2, T, 3)}
+    assert {k: tuple(base[k].shape) for k in shapes} == shapes
+    assert base["limits"].shape == (1, 2, T, 2) and (base["limits"][..., 1] >= 0).all()
     torch.testing.assert_close(head(points, normals, logits), base)  # seeded in eval mode
-    feats = head.neighbourhood(points, normals, logits)
+    feats, _, _ = head.neighbourhood(points, normals, logits)
     assert feats.shape == (1, 2, 32, 8)
     assert (feats[0, 0, :16, 6] > 0.5).all() and (feats[0, 0, 16:, 6] < 0.5).all()
     # far points: further than 1.5 x the half-extent + 0.06 from the part's centre
@@ -273,28 +275,65 @@ def test_local_type_head_reads_only_the_neighbourhood_of_its_part(tmp_path):
     far[:40] = False
     moved = points.clone()
     moved[0, far] = moved[0, far] * 0.5 - 0.2
-    torch.testing.assert_close(head(moved, normals, logits)[0, 0], base[0, 0])
+    for key, value in head(moved, normals, logits).items():
+        torch.testing.assert_close(value[0, 0], base[key][0, 0], msg=key)
     moved = points.clone()
     moved[0, :40, 2] += 0.03  # the part itself
-    assert (head(moved, normals, logits)[0, 0] - base[0, 0]).abs().max() > 1e-4
+    assert (
+        head(moved, normals, logits)["type_logits"][0, 0] - base["type_logits"][0, 0]
+    ).abs().max() > 1e-4
+    shift = torch.tensor([-0.05, 0.02, -0.04])
+    moved = points.clone()
+    moved[0, ~far] += shift  # the part and its surroundings, together
+    out = head(moved, normals, logits)
+    for key in ("type_logits", "axis", "limits"):
+        torch.testing.assert_close(out[key][0, 0], base[key][0, 0], msg=key)
+    torch.testing.assert_close(out["pivot"][0, 0], base["pivot"][0, 0] + shift)
 
+
+def test_a_local_motion_head_warm_starts_and_its_type_decides_the_motion(tmp_path):
+    """A warm start into a network with the head keeps every other output. The
+    joint-type distribution becomes the normalised product of both heads';
+    where that changes a query's most likely type, its axis, pivot and limits
+    are the local head's for that type, elsewhere the main head's."""
+    from dataclasses import replace
+
+    from objectrec.model.checkpoint import load_weights
+
+    torch.manual_seed(0)
+    cfg = replace(TINY, local_motion=32)
     plain = build_model(TINY).eval()
     save_checkpoint(tmp_path, plain)
     local = build_model(cfg).eval()
     new = load_weights(local, tmp_path, partial=True)
-    assert new and all(name.startswith("local_type.") for name in new)
+    assert new and all(name.startswith("local_motion.") for name in new)
     p, n = _points(B=1)
     a, b = plain(p, n), local(p, n)
     for field in ("masks", "confidence", "type_logits", "axis", "pivot", "parent_logits"):
         torch.testing.assert_close(getattr(a, field), getattr(b, field), msg=field)
     assert a.local_type_logits is None
-    torch.testing.assert_close(a.joint_type_logprob(), a.type_logits.log_softmax(-1))
+    logp, axis, pivot, limits = a.joint_motion()
+    torch.testing.assert_close(logp, a.type_logits.log_softmax(-1))
+    assert axis is not None and torch.equal(axis, a.axis) and torch.equal(limits, a.limits)
+    logp, axis, pivot, limits = b.joint_motion()
     product = b.type_logits.softmax(-1) * b.local_type_logits.softmax(-1)
-    torch.testing.assert_close(
-        b.joint_type_logprob().exp(), product / product.sum(-1, keepdim=True)
-    )
-    with pytest.raises(ValueError, match="local_type"):
-        replace(TINY, local_type=7)
+    torch.testing.assert_close(logp.exp(), product / product.sum(-1, keepdim=True))
+    best = logp.argmax(-1)[0]
+    switched = best != b.type_logits.argmax(-1)[0]
+    assert switched.any() and not switched.all()  # random weights: some of each
+    for q in range(TINY.queries):
+        if switched[q]:
+            want = [
+                b.local_axis[0, q, best[q]],
+                b.local_pivot[0, q, best[q]],
+                b.local_limits[0, q, best[q]],
+            ]
+        else:
+            want = [b.axis[0, q], b.pivot[0, q], b.limits[0, q]]
+        for got, expected in zip((axis[0, q], pivot[0, q], limits[0, q]), want, strict=True):
+            torch.testing.assert_close(got, expected)
+    with pytest.raises(ValueError, match="local_motion"):
+        replace(TINY, local_motion=7)
 
 
 def test_latent_plugs_in():

@@ -331,6 +331,48 @@ def test_limits_are_read_along_the_predicted_axis_sign():
     assert float(loss([0.0, -1.0, 0.0], 0.0, 0.3)["limits"]) > 0.25
 
 
+def test_the_local_head_is_scored_for_the_true_joint_type():
+    """The local head's terms read its axis, pivot and limits for the true
+    type: right there and wrong for every other type, they are 0; right only
+    for another type, they are not. They are the main head's terms, renamed."""
+    from types import SimpleNamespace
+
+    from objectrec.train.criterion import SetCriterion
+
+    criterion = SetCriterion(TrainConfig(), torch.zeros(()))
+    parts = SimpleNamespace(
+        joint_type=torch.tensor([1]), axis=torch.tensor([[0.0, 0.0, 1.0]]),
+        pivot=torch.tensor([[0.2, -0.3, 0.0]]), limits=torch.tensor([[0.0, 1.5]]),
+    )  # fmt: skip
+    batch = SimpleNamespace(parts=(parts,))
+    matches = [(torch.tensor([1]), torch.tensor([0]))]
+    wrong_axis, wrong_pivot, wrong_limits = [1.0, 0.0, 0.0], [0.0, 0.0, 0.4], [0.5, 0.1]
+
+    def out(slot):
+        axis, pivot, limits = (
+            torch.tensor([x] * 4).repeat(1, 2, 1, 1)
+            for x in (wrong_axis, wrong_pivot, wrong_limits)
+        )
+        axis[0, 1, slot], pivot[0, 1, slot] = (
+            torch.tensor([0.0, 0.0, 1.0]),
+            torch.tensor([0.2, -0.3, 0.0]),
+        )
+        limits[0, 1, slot] = torch.tensor([0.75, 0.75])
+        logits = torch.tensor([0.0, 9.0, 0.0, 0.0]).repeat(1, 2, 1)
+        return SimpleNamespace(
+            local_type_logits=logits, local_axis=axis, local_pivot=pivot, local_limits=limits
+        )
+
+    right = criterion.loss_local(out(1), batch, matches)
+    assert set(right) == {"local_type", "local_axis", "local_origin", "local_limits"}
+    assert all(float(v) < 1e-3 for v in right.values())
+    other = criterion.loss_local(out(2), batch, matches)
+    for name in ("local_axis", "local_origin", "local_limits"):
+        assert float(other[name]) > 0.1, name
+    with pytest.raises(ValueError, match="no local motion head"):
+        criterion.loss_local(SimpleNamespace(local_type_logits=None), batch, matches)
+
+
 def test_masked_attention_supervises_every_blocks_masks():
     """With masked attention, the masks of the intermediate queries are matched
     as the final ones and their mean is added to the final masks' terms."""
@@ -519,9 +561,9 @@ def test_cli_warm_start_deepens_the_decoder(shards, tmp_path):
     assert main([*args, *init, "--decoder-layers", "1", "--out", str(tmp_path / "x")]) == 2
 
 
-def test_stage_five_trains_the_local_type_head_alone(shards, tmp_path):
-    """--local-type adds the head to a warm start; stage V changes its weights
-    and no other, and its loss term is finite. A network without the head
+def test_stage_five_trains_the_local_motion_head_alone(shards, tmp_path):
+    """--local-motion adds the head to a warm start; stage V changes its weights
+    and no other, and its loss terms are finite. A network without the head
     skips stage V; five --steps need four or five numbers."""
     from safetensors.torch import load_file
 
@@ -531,16 +573,16 @@ def test_stage_five_trains_the_local_type_head_alone(shards, tmp_path):
     tiny = ["--queries", "4", "--d2", "32", "--triplane", "8", "--decoder-layers", "1"]
     first = tmp_path / "first"
     assert main([*args, *tiny, "--steps", "0,0,1,0,3", "--out", str(first)]) == 0
-    assert load_checkpoint(first / "final").cfg.local_type == 0
+    assert load_checkpoint(first / "final").cfg.local_motion == 0
     rows = (first / "log.csv").read_text().splitlines()
     assert not any(",V," in row for row in rows)  # no head: stage V runs no step
     local = tmp_path / "local"
-    init = ["--init", str(first / "final"), "--local-type", "16"]
+    init = ["--init", str(first / "final"), "--local-motion", "16"]
     assert main([*args, *init, "--steps", "0,0,0,0,3", "--out", str(local)]) == 0
     before = load_file(str(first / "final" / "model.safetensors"))
     after = load_file(str(local / "final" / "model.safetensors"))
     assert set(after) - set(before) and all(
-        k.startswith("local_type.") for k in set(after) - set(before)
+        k.startswith("local_motion.") for k in set(after) - set(before)
     )
     for name, value in before.items():
         torch.testing.assert_close(after[name], value, msg=name)
@@ -549,18 +591,19 @@ def test_stage_five_trains_the_local_type_head_alone(shards, tmp_path):
     fresh = load_file(str(untrained / "final" / "model.safetensors"))
     assert any(not torch.equal(fresh[k], after[k]) for k in set(after) - set(before))
     net = load_checkpoint(local / "final")
-    assert net.cfg.local_type == 16
+    assert net.cfg.local_motion == 16
     header, *rows = (local / "log.csv").read_text().splitlines()
-    column = header.split(",").index("local_type")
-    assert rows and all(math.isfinite(float(r.split(",")[column])) for r in rows)
+    for term in ("local_type", "local_axis", "local_origin", "local_limits"):
+        column = header.split(",").index(term)
+        assert rows and all(math.isfinite(float(r.split(",")[column])) for r in rows), term
     again = tmp_path / "again"  # kept without the flag: it is the init's
     assert (
         main([*args, "--init", str(local / "final"), "--steps", "0,0,1,0", "--out", str(again)])
         == 0
     )
-    assert load_checkpoint(again / "final").cfg.local_type == 16
+    assert load_checkpoint(again / "final").cfg.local_motion == 16
     assert main([*args, "--steps", "0,0,1", "--out", str(tmp_path / "bad")]) == 2
     assert (
-        main([*args, "--local-type", "7", "--steps", "0,0,1,0", "--out", str(tmp_path / "odd")])
+        main([*args, "--local-motion", "7", "--steps", "0,0,1,0", "--out", str(tmp_path / "odd")])
         == 2
     )
