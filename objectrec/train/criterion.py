@@ -223,6 +223,7 @@ def _gather(x: torch.Tensor, matches) -> torch.Tensor:
 
 
 def _true_motion(batch: Batch, matches) -> dict[str, torch.Tensor]:
+    """True ``joint_type``, ``axis``, ``pivot``, ``limits`` of the matched parts."""
     return {
         field: torch.cat([getattr(batch.parts[b], field)[p] for b, (_, p) in enumerate(matches)])
         for field in ("joint_type", "axis", "pivot", "limits")
