@@ -32,6 +32,17 @@ def _mlp(cin: int, hidden: int, cout: int) -> nn.Sequential:
     return nn.Sequential(nn.Linear(cin, hidden), nn.GELU(), nn.Linear(hidden, cout))
 
 
+def _mask_moments(masks: torch.Tensor, points: torch.Tensor):
+    """Mask logits (B, Q, M), points (B, M, 3) -> the mask probabilities w and
+    their normalised weights (B, Q, M), no gradient, and the weighted centroid
+    and per-axis spread (B, Q, 3) of the points."""
+    w = masks.detach().sigmoid()
+    wn = w / w.sum(-1, keepdim=True).clamp_min(1e-6)
+    centroid = wn @ points
+    spread = (wn @ points.square() - centroid.square()).clamp_min(0).sqrt()
+    return w, wn, centroid, spread
+
+
 class ArticulationRegressor(nn.Module):
     """Masks and joint parameters of each query."""
 
@@ -54,11 +65,8 @@ class ArticulationRegressor(nn.Module):
 
     def forward(self, qc, qp, h, points):
         masks = self.mask_logits(qc, h)
-        w = masks.sigmoid().detach()
-        wn = w / w.sum(-1, keepdim=True).clamp_min(1e-6)
+        _, wn, centroid, spread = _mask_moments(masks, points)
         pooled = wn @ h
-        centroid = wn @ points
-        spread = (wn @ points.square() - centroid.square()).clamp_min(0).sqrt()
         geom = self.geom(torch.cat([qp, centroid, spread], dim=-1))
         r = self.norm(qc + self.fuse(torch.cat([qc, pooled, geom], dim=-1)))
         lim = self.limits(r)
@@ -113,10 +121,7 @@ class LocalMotionHead(nn.Module):
         centres c (B, Q, 3), scales s (B, Q, 1))."""
         B, Q, M = masks.shape
         points, normals = points.float(), normals.float()
-        w = masks.detach().float().sigmoid()
-        wn = w / w.sum(-1, keepdim=True).clamp_min(1e-6)
-        centre = wn @ points
-        spread = (wn @ points.square() - centre.square()).clamp_min(0).sqrt()
+        w, _, centre, spread = _mask_moments(masks.float(), points)
         half = (3**0.5 * spread).clamp_min(0.01)
         scale = 1.5 * half.amax(-1, keepdim=True) + 0.03
         rel = points[:, None] - centre[:, :, None]

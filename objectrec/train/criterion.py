@@ -167,10 +167,10 @@ class SetCriterion:
         return {"category": F.cross_entropy(logits, batch.category, ignore_index=-1)}
 
     def loss_part_class(self, out: ModelOutput, batch: Batch, matches) -> dict[str, torch.Tensor]:
-        target = torch.cat([batch.parts[b].part_class[p] for b, (_, p) in enumerate(matches)])
+        target = _matched_parts(batch, "part_class", matches)
         losses = []
         for logits in (*out.aux_part_logits, out.part_logits):
-            x = torch.cat([logits[b, q] for b, (q, _) in enumerate(matches)]).float()
+            x = _gather(logits, matches).float()
             if (target >= 0).any():
                 losses.append(F.cross_entropy(x, target, ignore_index=-1))
         if not losses:
@@ -222,12 +222,15 @@ def _gather(x: torch.Tensor, matches) -> torch.Tensor:
     return torch.cat([x[b, q] for b, (q, _) in enumerate(matches)])
 
 
+def _matched_parts(batch: Batch, field: str, matches) -> torch.Tensor:
+    """``field`` of the matched parts of every object, concatenated."""
+    return torch.cat([getattr(batch.parts[b], field)[p] for b, (_, p) in enumerate(matches)])
+
+
 def _true_motion(batch: Batch, matches) -> dict[str, torch.Tensor]:
     """True ``joint_type``, ``axis``, ``pivot``, ``limits`` of the matched parts."""
-    return {
-        field: torch.cat([getattr(batch.parts[b], field)[p] for b, (_, p) in enumerate(matches)])
-        for field in ("joint_type", "axis", "pivot", "limits")
-    }
+    fields = ("joint_type", "axis", "pivot", "limits")
+    return {field: _matched_parts(batch, field, matches) for field in fields}
 
 
 def _motion_terms(pred: dict[str, torch.Tensor], true: dict[str, torch.Tensor]):
