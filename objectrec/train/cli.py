@@ -3,7 +3,8 @@
     objectrec train --data .scratch/data/train --out runs/monoart \\
         [--steps 150,50,1000,100] [--lr 5e-4] [--batch-size 4] [--points 2048] \\
         [--queries 24] [--decoder-layers 3] [--triplane 24] [--d2 128] [--masked-attention] \\
-        [--local-motion 384] [--no-triplet] [--match-score 1.0] [--local-k 16] \\
+        [--local-motion 384] [--local-draws 4] [--local-mask-noise 1.0] [--no-triplet] \\
+        [--match-score 1.0] [--local-k 16] \\
         [--position-bands 8] [--init CHECKPOINT] [--device cpu|cuda] [--threads N] [--amp] \\
         [--resume] [-v]
 
@@ -76,6 +77,14 @@ def _parser() -> argparse.ArgumentParser:
         "--stretch", type=float, default=0.0,
         help="largest relative stretch of an object along each axis (0.2: factors in [1/1.2, 1.2])",
     )  # fmt: skip
+    p.add_argument(
+        "--local-draws", type=int, default=1,
+        help="stage V: neighbourhood draws of the local head per network forward",
+    )  # fmt: skip
+    p.add_argument(
+        "--local-mask-noise", type=float, default=0.0,
+        help="stage V: strength of the noise on the masks the local head reads (0: none)",
+    )  # fmt: skip
     p.add_argument("--checkpoint-every", type=int, default=200)
     p.add_argument("--device", default="cpu")
     p.add_argument("--threads", type=int, default=0, help="torch CPU threads (0: default)")
@@ -141,6 +150,7 @@ def main(argv: list[str] | None = None) -> int:
             points=args.points, checkpoint_every=args.checkpoint_every, device=args.device,
             amp=args.amp, threads=args.threads, seed=args.seed, match_score=args.match_score,
             roll=args.roll, stretch=args.stretch,
+            local_draws=args.local_draws, local_mask_noise=args.local_mask_noise,
         )  # fmt: skip
         if args.init:
             model_cfg = ModelConfig.from_dict(read_config(args.init)["model"])

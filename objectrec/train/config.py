@@ -160,6 +160,16 @@ class TrainConfig:
     """Largest relative stretch S of an object along each axis: factors drawn
     log-uniformly from [1 / (1 + S), 1 + S], one per axis, joints with them
     (:func:`objectrec.train.targets.stretch_xyz`); 0: off."""
+    local_draws: int = 1
+    """In a stage that trains the local motion head alone (V), how many times
+    it reads each part per step: the frozen network runs once, the head draws
+    a fresh neighbourhood (and fresh mask noise) each time, and the loss is
+    their mean. More samples per network forward, which is the step's cost."""
+    local_mask_noise: float = 0.0
+    """In such a stage, the strength of the noise added to the mask logits the
+    head reads (:func:`objectrec.train.targets.perturb_masks`; 0: none), so
+    that it learns on masks as imperfect as the network's on structures it
+    never saw. The matching, and so the targets, use the clean masks."""
     checkpoint_every: int = 200
     """Steps between checkpoints (and at the end of every stage)."""
     log_every: int = 10
@@ -183,6 +193,12 @@ class TrainConfig:
             raise ValueError(f"TrainConfig: roll must be in [0, 1], got {self.roll}")
         if not self.stretch >= 0.0:
             raise ValueError(f"TrainConfig: stretch must be >= 0, got {self.stretch}")
+        if self.local_draws < 1:
+            raise ValueError(f"TrainConfig: local_draws must be >= 1, got {self.local_draws}")
+        if not self.local_mask_noise >= 0.0:
+            raise ValueError(
+                f"TrainConfig: local_mask_noise must be >= 0, got {self.local_mask_noise}"
+            )
 
     @property
     def total_steps(self) -> int:

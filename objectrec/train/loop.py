@@ -38,7 +38,7 @@ from objectrec.model.reconstructor import RECORDED_OPTIONS
 
 from .config import LOCAL_TERMS, LOSS_TERMS, StageConfig, TrainConfig
 from .criterion import SetCriterion
-from .targets import Batch, TrainingSet, collate_parts
+from .targets import Batch, TrainingSet, collate_parts, perturb_masks
 
 __all__ = ["StepInfo", "learning_rate", "train"]
 
@@ -132,6 +132,36 @@ def _inherited_options(init: str | Path | None) -> dict | None:
     return {**options, "inherited_from": str(init)} if options else None
 
 
+def _local_head_loss(
+    model: MonoArtNet,
+    batch: Batch,
+    criterion: SetCriterion,
+    losses: tuple[str, ...],
+    cfg: TrainConfig,
+    generator: torch.Generator,
+) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
+    """The loss of a step that trains the local motion head alone: the frozen
+    network runs once, the head reads its masks ``cfg.local_draws`` times,
+    each with a fresh neighbourhood and fresh ``cfg.local_mask_noise``, and
+    the terms are the mean over the draws (matched on the clean masks)."""
+    with torch.no_grad():
+        output = model(batch.points, batch.normals)
+    total = output.point_features.new_zeros((), dtype=torch.float32)
+    terms: dict[str, torch.Tensor] = {}
+    for _ in range(cfg.local_draws):
+        seen = perturb_masks(output.masks, batch.points, cfg.local_mask_noise, generator)
+        local = model.local_motion(batch.points, batch.normals, seen)
+        drawn = replace(
+            output, local_type_logits=local["type_logits"], local_axis=local["axis"],
+            local_pivot=local["pivot"], local_limits=local["limits"],
+        )  # fmt: skip
+        loss, values = criterion(drawn, batch, losses)
+        total = total + loss / cfg.local_draws
+        for name, value in values.items():
+            terms[name] = terms.get(name, 0.0) + value / cfg.local_draws
+    return total, terms
+
+
 def _without_local_head(cfg: TrainConfig) -> TrainConfig:
     """``cfg`` for a network without a local motion head: its terms leave every
     stage, and a stage left with no term runs no step."""
@@ -220,6 +250,7 @@ def train(
         collate_fn=collate_parts, drop_last=True,
     )  # fmt: skip
     batches = _batches(loader)
+    noise = torch.Generator().manual_seed(cfg.seed * 1000 + start_stage * 100 + start_step + 1)
     criterion = SetCriterion(cfg, model.reasoner.log_temperature)
     out.mkdir(parents=True, exist_ok=True)
     log_path = out / "log.csv"
@@ -259,20 +290,30 @@ def train(
             if first > 0:
                 _load_optimizer(last / "optimizer.safetensors", model, opt)
             features_only = set(stage.losses) == {"triplet"}
+            # the network frozen under the local head: several draws per forward
+            head_only = set(stage.trainable) == {"local"} and (
+                cfg.local_draws > 1 or cfg.local_mask_noise > 0
+            )
             for k in range(first, stage.steps):
                 t0 = time.perf_counter()
                 lr = learning_rate(stage, k, cfg.min_lr)
                 for g in opt.param_groups:
                     g["lr"] = lr
                 batch = next(batches).to(device)
-                with torch.autocast(device.type, dtype=torch.bfloat16, enabled=cfg.amp):
-                    if features_only:
-                        _, h = model.features(batch.points, batch.normals)
-                        output = _FeaturesOnly(h)
-                    else:
-                        output = model(batch.points, batch.normals)
                 motion = min(1.0, (k + 1) / stage.motion_ramp) if stage.motion_ramp else 1.0
-                loss, terms = criterion(output, batch, stage.losses, motion_scale=motion)
+                with torch.autocast(device.type, dtype=torch.bfloat16, enabled=cfg.amp):
+                    if head_only:
+                        loss, terms = _local_head_loss(
+                            model, batch, criterion, stage.losses, cfg, noise
+                        )
+                    else:
+                        if features_only:
+                            _, h = model.features(batch.points, batch.normals)
+                            output = _FeaturesOnly(h)
+                        else:
+                            output = model(batch.points, batch.normals)
+                if not head_only:
+                    loss, terms = criterion(output, batch, stage.losses, motion_scale=motion)
                 loss_value = float(loss.detach())
                 if not math.isfinite(loss_value):
                     raise FloatingPointError(f"stage {stage.name} step {k}: loss is {loss_value}")

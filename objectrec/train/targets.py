@@ -19,8 +19,8 @@ import torch.nn.functional as F
 from torch.utils.data import Dataset
 
 __all__ = [
-    "Batch", "PartTargets", "TrainingSet", "collate_parts", "flip_x", "rigid_parts", "roll_y",
-    "stretch_xyz",
+    "Batch", "PartTargets", "TrainingSet", "collate_parts", "flip_x", "perturb_masks",
+    "rigid_parts", "roll_y", "stretch_xyz",
 ]  # fmt: skip
 
 _FIXED, _REVOLUTE, _PRISMATIC, _CONTINUOUS = range(4)
@@ -163,6 +163,47 @@ def stretch_xyz(points, normals, parts: PartTargets, factors, extent):
     limits = torch.where(angular[:, None], parts.limits, parts.limits * (length * scale)[:, None])
     moved = replace(parts, axis=axis, pivot=parts.pivot * f * scale, limits=limits)
     return points * f * scale, F.normalize(normals / f, dim=-1), moved
+
+
+def perturb_masks(
+    masks: torch.Tensor,
+    points: torch.Tensor,
+    strength: float,
+    generator: torch.Generator | None = None,
+    blobs: int = 4,
+) -> torch.Tensor:
+    """Mask logits (B, Q, M) made as wrong as a network's on a structure it never saw.
+
+    Each query gets its own strength u drawn uniformly from [0, ``strength``],
+    so clean and badly wrong masks both occur. To its logits this adds
+    ``blobs`` Gaussian bumps over the object's ``points`` (B, M, 3), each
+    centred on a point drawn mostly from the query's own mask (probability
+    σ(logit) + 0.05), of width 0.03-0.15 (the object's longest side is 1) and
+    height uniform in ±8 u, plus one shift of the whole row drawn from
+    N(0, (2 u)²): a part that bleeds into its neighbour, loses a corner or
+    shrinks. 0 returns ``masks`` unchanged. Nothing here needs a gradient;
+    the result is detached.
+    """
+    if strength <= 0:
+        return masks
+    B, Q, M = masks.shape
+    masks, points = masks.detach().float(), points.detach().float()
+
+    def uniform(*shape: int) -> torch.Tensor:
+        return torch.rand(shape, generator=generator).to(masks.device)
+
+    centre = torch.multinomial(
+        (masks.sigmoid() + 0.05).view(B * Q, M), blobs, replacement=True, generator=generator
+    ).view(B, Q * blobs)
+    index = centre.to(points.device)[..., None].expand(-1, -1, 3)
+    mu = points.gather(1, index).view(B, Q, blobs, 3)
+    width = 0.03 + 0.12 * uniform(B, Q, blobs)
+    u = strength * uniform(B, Q, 1)
+    height = u * 8.0 * (2.0 * uniform(B, Q, blobs) - 1.0)
+    d2 = (points[:, None, None] - mu[..., None, :]).square().sum(-1)  # (B, Q, blobs, M)
+    bumps = (height[..., None] * torch.exp(-d2 / (2.0 * width[..., None] ** 2))).sum(2)
+    shift = u * 2.0 * torch.randn((B, Q, 1), generator=generator).to(masks.device)
+    return masks + bumps + shift
 
 
 class TrainingSet(Dataset):

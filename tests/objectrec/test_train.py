@@ -22,7 +22,7 @@ from objectrec.train import (
     train,
 )
 from objectrec.train.cli import main
-from objectrec.train.targets import PartTargets, flip_x, roll_y, stretch_xyz
+from objectrec.train.targets import PartTargets, flip_x, perturb_masks, roll_y, stretch_xyz
 
 TINY = ModelConfig(
     grid=16, encoder_width=8, triplane=8, triplane_width=16, d2=32, queries=6,
@@ -279,6 +279,46 @@ def test_stretch_moves_joints_with_the_object_and_keeps_the_frame():
 def test_stretch_is_not_negative():
     with pytest.raises(ValueError, match=r"stretch must be >= 0, got -0\.1"):
         TrainConfig(stretch=-0.1)
+
+
+def test_local_draws_and_mask_noise_are_checked():
+    with pytest.raises(ValueError, match=r"local_draws must be >= 1, got 0"):
+        TrainConfig(local_draws=0)
+    with pytest.raises(ValueError, match=r"local_mask_noise must be >= 0, got -1"):
+        TrainConfig(local_mask_noise=-1.0)
+
+
+def test_mask_noise_is_seeded_local_to_the_part_and_grows_with_strength():
+    """Off at 0; the same seed gives the same noise; the bumps sit on the
+    query's own mask, so points far from it only move by the row's shift; and
+    a stronger noise leaves less of the mask as it was."""
+    g = torch.Generator().manual_seed(0)
+    near = torch.rand(60, 3, generator=g) * 0.3
+    far = near + 10.0  # a second cluster no bump of a mask on the first can reach
+    points = torch.cat([near, far])[None].expand(4, -1, -1)
+    masks = torch.full((4, 32, 120), -6.0)
+    masks[:, :, :60] = 6.0  # every query's part is the near cluster
+    assert perturb_masks(masks, points, 0.0) is masks
+    a = perturb_masks(masks, points, 2.0, torch.Generator().manual_seed(1))
+    b = perturb_masks(masks, points, 2.0, torch.Generator().manual_seed(1))
+    c = perturb_masks(masks, points, 2.0, torch.Generator().manual_seed(2))
+    torch.testing.assert_close(a, b)
+    assert not torch.equal(a, c)
+    change = a - masks
+    spread_near = change[..., :60].std(-1)
+    spread_far = change[..., 60:].std(-1)
+    # a bump centred on the far cluster is drawn with probability ~4 % per bump
+    assert (spread_far < 1e-3).float().mean() > 0.7
+    assert spread_near.median() > 0.1
+    grad = masks.clone().requires_grad_(True)
+    assert not perturb_masks(grad, points, 1.0).requires_grad
+
+    def kept(strength: float) -> float:
+        noisy = perturb_masks(masks, points, strength, torch.Generator().manual_seed(3)) > 0
+        clean = masks > 0
+        return float(((noisy & clean).sum(-1) / (noisy | clean).sum(-1)).mean())
+
+    assert kept(0.25) > kept(1.0) > kept(3.0)
 
 
 def test_roll_is_a_probability():
@@ -563,11 +603,13 @@ def test_cli_warm_start_deepens_the_decoder(shards, tmp_path):
 
 def test_stage_five_trains_the_local_motion_head_alone(shards, tmp_path):
     """--local-motion adds the head to a warm start; stage V changes its weights
-    and no other, and its loss terms are finite. A network without the head
-    skips stage V; five --steps need four or five numbers."""
+    and no other, and its loss terms are finite, with several noisy draws per
+    step too. A network without the head skips stage V; five --steps need
+    four or five numbers."""
     from safetensors.torch import load_file
 
     from objectrec.model import load_checkpoint
+    from objectrec.model.checkpoint import read_config
 
     args = ["--data", str(shards), "--batch-size", "2", "--points", "256"]
     tiny = ["--queries", "4", "--d2", "32", "--triplane", "8", "--decoder-layers", "1"]
@@ -602,8 +644,63 @@ def test_stage_five_trains_the_local_motion_head_alone(shards, tmp_path):
         == 0
     )
     assert load_checkpoint(again / "final").cfg.local_motion == 16
+    noisy = tmp_path / "noisy"  # several draws on noisy masks: still only the head learns
+    draws = ["--local-draws", "3", "--local-mask-noise", "2"]
+    assert main([*args, "--init", str(local / "final"), *draws,
+                 "--steps", "0,0,0,0,2", "--out", str(noisy)]) == 0  # fmt: skip
+    trained = load_file(str(noisy / "final" / "model.safetensors"))
+    for name, value in after.items():
+        if not name.startswith("local_motion."):
+            torch.testing.assert_close(trained[name], value, msg=name)
+    assert any(not torch.equal(trained[k], after[k]) for k in after if k.startswith("local_"))
+    saved = read_config(noisy / "final")["train"]
+    assert saved["local_draws"] == 3 and saved["local_mask_noise"] == 2.0
     assert main([*args, "--steps", "0,0,1", "--out", str(tmp_path / "bad")]) == 2
     assert (
         main([*args, "--local-motion", "7", "--steps", "0,0,1,0", "--out", str(tmp_path / "odd")])
         == 2
+    )
+
+
+def test_a_head_only_step_runs_the_network_once_and_the_head_per_draw(shards):
+    """With local_draws = 3 the frozen network runs once, the head reads three
+    noisy copies of its masks (none the clean one), and only the head gets a
+    gradient; the terms are the local ones, finite."""
+    from torch.utils.data import DataLoader
+
+    from objectrec.data.dataset import ShardDataset
+    from objectrec.model.network import build_model
+    from objectrec.train import SetCriterion, TrainingSet, collate_parts
+    from objectrec.train.config import LOCAL_TERMS
+    from objectrec.train.loop import _local_head_loss
+
+    model_cfg = dataclasses.replace(TINY, local_motion=16)
+    cfg = TrainConfig(data=(str(shards),), points=256, local_draws=3, local_mask_noise=2.0)
+    torch.manual_seed(0)
+    model = build_model(model_cfg).train()
+    data = TrainingSet(
+        ShardDataset([str(shards)], classes=model_cfg.part_classes), 256, False,
+        model_cfg.categories,
+    )  # fmt: skip
+    batch = next(iter(DataLoader(data, batch_size=2, collate_fn=collate_parts)))
+    encoded, read = [], []
+    model.encoder.register_forward_hook(lambda m, i, o: encoded.append(1))
+    model.local_motion.register_forward_hook(lambda m, i, o: read.append(i[2].detach()))
+    criterion = SetCriterion(cfg, model.reasoner.log_temperature)
+    loss, terms = _local_head_loss(
+        model, batch, criterion, LOCAL_TERMS, cfg, torch.Generator().manual_seed(0)
+    )
+    assert len(encoded) == 1
+    clean, *noisy = read  # the network's own call, then one per draw
+    assert len(noisy) == 3
+    assert all(not torch.equal(m, clean) for m in noisy)
+    assert not torch.equal(noisy[0], noisy[1])
+    assert set(terms) == set(LOCAL_TERMS) and all(math.isfinite(float(v)) for v in terms.values())
+    loss.backward()
+    for name, p in model.named_parameters():
+        if name.startswith("local_motion."):
+            continue
+        assert p.grad is None, name
+    assert any(
+        p.grad is not None and p.grad.abs().sum() > 0 for p in model.local_motion.parameters()
     )
