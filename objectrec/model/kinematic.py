@@ -128,8 +128,9 @@ class LocalMotionHead(nn.Module):
         inside = w > 0.5
         near = (rel.abs() <= (1.5 * half + 0.06)[:, :, None]).all(-1) & ~inside
         # every row positive: a part of no point falls back to its mask
-        # probabilities, a part with nothing around it to its own points
-        p_in = inside.float() + 1e-6 * w
+        # probabilities (to every point where those underflow to 0), a part
+        # with nothing around it to its own points
+        p_in = inside.float() + 1e-6 * w + 1e-30
         p_out = near.float() + 1e-6 * inside.float() + 1e-12
         generator = None
         if not self.training:

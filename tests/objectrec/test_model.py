@@ -289,6 +289,12 @@ def test_local_motion_head_reads_only_the_neighbourhood_of_its_part(tmp_path):
     for key in ("type_logits", "axis", "limits"):
         torch.testing.assert_close(out[key][0, 0], base[key][0, 0], msg=key)
     torch.testing.assert_close(out["pivot"][0, 0], base["pivot"][0, 0] + shift)
+    # a query whose logits are so low that every probability underflows to 0
+    # (as a noisy mask in stage V can be) still reads a neighbourhood
+    for mode in (head.eval, head.train):
+        mode()
+        empty = head(points, normals, torch.full((1, 2, M), -200.0))
+        assert all(torch.isfinite(v).all() for v in empty.values())
 
 
 def test_a_local_motion_head_warm_starts_and_its_type_decides_the_motion(tmp_path):
