@@ -144,13 +144,18 @@ def _local_head_loss(
     network runs once, the head reads its masks ``cfg.local_draws`` times,
     each with a fresh neighbourhood and fresh ``cfg.local_mask_noise``, and
     the terms are the mean over the draws (matched on the clean masks)."""
-    with torch.no_grad():
+
+    def autocast() -> torch.autocast:  # the forward passes only, as in every other step
+        return torch.autocast(batch.points.device.type, dtype=torch.bfloat16, enabled=cfg.amp)
+
+    with torch.no_grad(), autocast():
         output = model(batch.points, batch.normals)
     total = output.point_features.new_zeros((), dtype=torch.float32)
     terms: dict[str, torch.Tensor] = {}
     for _ in range(cfg.local_draws):
         seen = perturb_masks(output.masks, batch.points, cfg.local_mask_noise, generator)
-        local = model.local_motion(batch.points, batch.normals, seen)
+        with autocast():
+            local = model.local_motion(batch.points, batch.normals, seen)
         drawn = replace(
             output, local_type_logits=local["type_logits"], local_axis=local["axis"],
             local_pivot=local["pivot"], local_limits=local["limits"],
@@ -301,18 +306,17 @@ def train(
                     g["lr"] = lr
                 batch = next(batches).to(device)
                 motion = min(1.0, (k + 1) / stage.motion_ramp) if stage.motion_ramp else 1.0
-                with torch.autocast(device.type, dtype=torch.bfloat16, enabled=cfg.amp):
-                    if head_only:
-                        loss, terms = _local_head_loss(
-                            model, batch, criterion, stage.losses, cfg, noise
-                        )
-                    else:
+                if head_only:
+                    loss, terms = _local_head_loss(
+                        model, batch, criterion, stage.losses, cfg, noise
+                    )
+                else:
+                    with torch.autocast(device.type, dtype=torch.bfloat16, enabled=cfg.amp):
                         if features_only:
                             _, h = model.features(batch.points, batch.normals)
                             output = _FeaturesOnly(h)
                         else:
                             output = model(batch.points, batch.normals)
-                if not head_only:
                     loss, terms = criterion(output, batch, stage.losses, motion_scale=motion)
                 loss_value = float(loss.detach())
                 if not math.isfinite(loss_value):
