@@ -156,14 +156,20 @@ class MonoArtNet(nn.Module):
         return f_geo, self.reasoner(points, normals, f_geo)
 
     def forward(
-        self, points: torch.Tensor, normals: torch.Tensor, latent: torch.Tensor | None = None
+        self,
+        points: torch.Tensor,
+        normals: torch.Tensor,
+        latent: torch.Tensor | None = None,
+        local_motion: bool = True,
     ) -> ModelOutput:
+        """``local_motion=False`` leaves the local head's outputs None, for a
+        caller that runs the head on the masks itself (training stage V)."""
         f_geo, h = self.features(points, normals, latent)
         q = self.decoder(h, f_geo, points, lambda qc: self.regressor.mask_logits(qc, h))
         art = self.regressor(q.content, q.position, h, points)
         parents = self.tree(q.part_logits[-1], art["representation"])
         local = {}
-        if self.local_motion is not None:
+        if self.local_motion is not None and local_motion:
             local = self.local_motion(points, normals, art["masks"])
         return ModelOutput(
             masks=art["masks"],

@@ -64,14 +64,13 @@ class SetCriterion:
         batch: Batch,
         terms: Iterable[str],
         motion_scale: float = 1.0,
+        matches=None,
     ) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
+        """The weighted sum of ``terms`` and each term. ``matches`` (from
+        :meth:`match`) saves matching again outputs with the same masks."""
         terms = tuple(terms)
-        needs_match = any(t != "triplet" and t != "category" for t in terms)
-        matches = (
-            self.matcher(out.masks, [p.masks for p in batch.parts], out.confidence)
-            if needs_match
-            else None
-        )
+        if matches is None and any(t != "triplet" and t != "category" for t in terms):
+            matches = self.match(out, batch)
         values: dict[str, torch.Tensor] = {}
         for group, names in _GROUPS.items():
             if any(t in names for t in terms):
@@ -81,6 +80,10 @@ class SetCriterion:
             scale = motion_scale if name in MOTION_TERMS else 1.0
             total = total + self.weights[name] * scale * values[name]
         return total, {name: values[name] for name in terms}
+
+    def match(self, out: ModelOutput, batch: Batch):
+        """Per object, (query ids, part ids) of the Hungarian matching."""
+        return self.matcher(out.masks, [p.masks for p in batch.parts], out.confidence)
 
     # --- terms ----------------------------------------------------------------
 

@@ -141,15 +141,17 @@ def _local_head_loss(
     generator: torch.Generator,
 ) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
     """The loss of a step that trains the local motion head alone: the frozen
-    network runs once, the head reads its masks ``cfg.local_draws`` times,
-    each with a fresh neighbourhood and fresh ``cfg.local_mask_noise``, and
-    the terms are the mean over the draws (matched on the clean masks)."""
+    network runs once (without the head), the head reads its masks
+    ``cfg.local_draws`` times, each with a fresh neighbourhood and fresh
+    ``cfg.local_mask_noise``, and the terms are the mean over the draws, all
+    matched once on the clean masks."""
 
     def autocast() -> torch.autocast:  # the forward passes only, as in every other step
         return torch.autocast(batch.points.device.type, dtype=torch.bfloat16, enabled=cfg.amp)
 
     with torch.no_grad(), autocast():
-        output = model(batch.points, batch.normals)
+        output = model(batch.points, batch.normals, local_motion=False)
+    matches = criterion.match(output, batch)
     total = output.point_features.new_zeros((), dtype=torch.float32)
     terms: dict[str, torch.Tensor] = {}
     for _ in range(cfg.local_draws):
@@ -160,7 +162,7 @@ def _local_head_loss(
             output, local_type_logits=local["type_logits"], local_axis=local["axis"],
             local_pivot=local["pivot"], local_limits=local["limits"],
         )  # fmt: skip
-        loss, values = criterion(drawn, batch, losses)
+        loss, values = criterion(drawn, batch, losses, matches=matches)
         total = total + loss / cfg.local_draws
         for name, value in values.items():
             terms[name] = terms.get(name, 0.0) + value / cfg.local_draws
@@ -295,22 +297,19 @@ def train(
             if first > 0:
                 _load_optimizer(last / "optimizer.safetensors", model, opt)
             features_only = set(stage.losses) == {"triplet"}
-            # the network frozen under the local head: several draws per forward
-            head_only = set(stage.trainable) == {"local"} and (
-                cfg.local_draws > 1 or cfg.local_mask_noise > 0
-            )
+            head_only = set(stage.trainable) == {"local"}  # the network frozen under the head
             for k in range(first, stage.steps):
                 t0 = time.perf_counter()
                 lr = learning_rate(stage, k, cfg.min_lr)
                 for g in opt.param_groups:
                     g["lr"] = lr
                 batch = next(batches).to(device)
-                motion = min(1.0, (k + 1) / stage.motion_ramp) if stage.motion_ramp else 1.0
                 if head_only:
                     loss, terms = _local_head_loss(
                         model, batch, criterion, stage.losses, cfg, noise
                     )
                 else:
+                    motion = min(1.0, (k + 1) / stage.motion_ramp) if stage.motion_ramp else 1.0
                     with torch.autocast(device.type, dtype=torch.bfloat16, enabled=cfg.amp):
                         if features_only:
                             _, h = model.features(batch.points, batch.normals)

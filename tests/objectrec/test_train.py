@@ -663,9 +663,9 @@ def test_stage_five_trains_the_local_motion_head_alone(shards, tmp_path):
 
 
 def test_a_head_only_step_runs_the_network_once_and_the_head_per_draw(shards):
-    """With local_draws = 3 the frozen network runs once, the head reads three
-    noisy copies of its masks (none the clean one), and only the head gets a
-    gradient; the terms are the local ones, finite."""
+    """With local_draws = 3 the frozen network runs once, without the head, and
+    the head reads three noisy copies of its masks (none the clean one); only
+    the head gets a gradient; the terms are the local ones, finite."""
     from torch.utils.data import DataLoader
 
     from objectrec.data.dataset import ShardDataset
@@ -683,15 +683,16 @@ def test_a_head_only_step_runs_the_network_once_and_the_head_per_draw(shards):
         model_cfg.categories,
     )  # fmt: skip
     batch = next(iter(DataLoader(data, batch_size=2, collate_fn=collate_parts)))
-    encoded, read = [], []
+    encoded, read, masks = [], [], []
     model.encoder.register_forward_hook(lambda m, i, o: encoded.append(1))
+    model.regressor.register_forward_hook(lambda m, i, o: masks.append(o["masks"].detach()))
     model.local_motion.register_forward_hook(lambda m, i, o: read.append(i[2].detach()))
     criterion = SetCriterion(cfg, model.reasoner.log_temperature)
     loss, terms = _local_head_loss(
         model, batch, criterion, LOCAL_TERMS, cfg, torch.Generator().manual_seed(0)
     )
-    assert len(encoded) == 1
-    clean, *noisy = read  # the network's own call, then one per draw
+    assert len(encoded) == 1 and len(masks) == 1
+    clean, noisy = masks[0], read  # one read per draw, none in the network's forward
     assert len(noisy) == 3
     assert all(not torch.equal(m, clean) for m in noisy)
     assert not torch.equal(noisy[0], noisy[1])
