@@ -66,8 +66,9 @@ class SetCriterion:
         motion_scale: float = 1.0,
         matches=None,
     ) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
-        """The weighted sum of ``terms`` and each term. ``matches`` (from
-        :meth:`match`) saves matching again outputs with the same masks."""
+        """The weighted sum of ``terms`` and each term. ``matches``, from
+        :meth:`match` on outputs with the same masks, is used instead of
+        matching again."""
         terms = tuple(terms)
         if matches is None and any(t != "triplet" and t != "category" for t in terms):
             matches = self.match(out, batch)

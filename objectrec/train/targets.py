@@ -189,12 +189,14 @@ def perturb_masks(
     B, Q, M = masks.shape
     masks, points = masks.detach().float(), points.detach().float()
 
+    # every draw is made where ``generator`` lives (the training loop's is on
+    # the CPU) and then moved to the masks' device
     def uniform(*shape: int) -> torch.Tensor:
         return torch.rand(shape, generator=generator).to(masks.device)
 
-    centre = torch.multinomial(
-        (masks.sigmoid() + 0.05).view(B * Q, M), blobs, replacement=True, generator=generator
-    ).view(B, Q * blobs)
+    weights = (masks.sigmoid() + 0.05).view(B * Q, M).cpu()
+    centre = torch.multinomial(weights, blobs, replacement=True, generator=generator)
+    centre = centre.view(B, Q * blobs)
     index = centre.to(points.device)[..., None].expand(-1, -1, 3)
     mu = points.gather(1, index).view(B, Q, blobs, 3)
     width = 0.03 + 0.12 * uniform(B, Q, blobs)
