@@ -11,7 +11,7 @@ labels it from the parts:
 2. sample each part's surface densely (points tagged with their link);
 3. mark the grid points those samples fall on (the *shell*), close gaps by
    dilating it ``close_gaps`` cells, carve the outside from the grid's border
-   (by straight rays along the axes, or by a flood fill) and give back the
+   (by straight rays along the axes) and give back the
    dilation to the outside: everything not reached is solid — inside a part,
    inside a gap too narrow to see into, or a cave no view sees;
 4. extract the solid's boundary with marching cubes (watertight by
@@ -80,10 +80,8 @@ class ObservationConfig:
             needs ``fast-simplification``), or None to keep it as extracted.
         samples_per_cell: dense part samples per cell area (h^2) used for the
             shell, the pull onto the parts and the label transfer.
-        carve: what counts as outside: ``"rays"`` (default) what straight rays
-            along the six axis directions reach from the grid's border, as
-            views of the object would see it; ``"flood"`` everything connected
-            to the border, caves reached through a slit included.
+        crease_share: share of the points drawn at creases rather than by area
+            (:func:`objectrec.sampling.sample_surface`); 0: by area alone.
     """
 
     resolution: int = 96
@@ -95,7 +93,6 @@ class ObservationConfig:
     noise: float = 0.0
     decimate: int | None = None
     samples_per_cell: float = 4.0
-    carve: str = "rays"
     crease_share: float = 0.0
 
     def __post_init__(self) -> None:
@@ -103,8 +100,6 @@ class ObservationConfig:
             raise ValueError(
                 f"ObservationConfig.crease_share: must be in [0, 1), got {self.crease_share}"
             )
-        if self.carve not in ("rays", "flood"):
-            raise ValueError(f"ObservationConfig.carve: 'rays' or 'flood', got {self.carve!r}")
         if self.resolution < 8:
             raise ValueError(f"ObservationConfig.resolution: must be >= 8, got {self.resolution}")
         if self.points < 1:
@@ -260,22 +255,17 @@ def _visible(wall: np.ndarray) -> np.ndarray:
     return seen
 
 
-def _solid(shell: np.ndarray, close_gaps: int, carve: str) -> np.ndarray:
+def _solid(shell: np.ndarray, close_gaps: int) -> np.ndarray:
     """Grid points that are not outside the (gap-closed) shell.
 
-    ``carve="flood"``: outside is everything connected to the border;
-    ``"rays"``: only what a straight ray along one of the six axis directions
-    reaches, so a cave that is open only through a bent or narrow path (the
-    space around a drawer, seen through a slit) is filled as an image-based
-    reconstruction would fill it.
+    Outside is only what a straight ray along one of the six axis directions
+    reaches from the border, so a cave that is open only through a bent or
+    narrow path (the space around a drawer, seen through a slit) is filled as
+    an image-based reconstruction would fill it.
     """
     cross = ndimage.generate_binary_structure(3, 1)
     wall = ndimage.binary_dilation(shell, cross, iterations=close_gaps) if close_gaps else shell
-    if carve == "rays":
-        outside = _visible(wall)
-    else:
-        regions, _ = ndimage.label(~wall, structure=cross)
-        outside = regions == regions[0, 0, 0]  # the border is padded, so [0, 0, 0] is outside
+    outside = _visible(wall)
     if close_gaps:
         outside = ndimage.binary_dilation(outside, cross, iterations=close_gaps) & ~shell
     return ~outside
@@ -288,7 +278,6 @@ def fuse(
     smooth: int = 4,
     min_thickness: float = 0.25,
     samples_per_cell: float = 4.0,
-    carve: str = "rays",
     seed: int | np.random.Generator = 0,
     links: list[int] | None = None,
 ) -> tuple[trimesh.Trimesh, _Samples]:
@@ -313,7 +302,7 @@ def fuse(
     idx = np.clip(np.rint((samples.points - origin) / h).astype(np.int64), 0, shape - 1)
     shell = np.zeros(shape, dtype=bool)
     shell[idx[:, 0], idx[:, 1], idx[:, 2]] = True
-    solid = _solid(shell, close_gaps, carve)
+    solid = _solid(shell, close_gaps)
     # samples deep inside the solid can be nearest to no point of the surface: drop them
     deep = ndimage.binary_erosion(solid, iterations=close_gaps + 3)
     near = ~deep[idx[:, 0], idx[:, 1], idx[:, 2]]
@@ -379,7 +368,6 @@ def observe(
         smooth=cfg.smooth,
         min_thickness=cfg.min_thickness,
         samples_per_cell=cfg.samples_per_cell,
-        carve=cfg.carve,
         seed=rng,
         links=links,
     )

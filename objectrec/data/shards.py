@@ -129,7 +129,11 @@ class DatasetSpec:
         version = data.pop("format_version", None)
         if version != FORMAT_VERSION:
             raise ShardError(f"dataset.json: format_version {version!r}, expected {FORMAT_VERSION}")
-        data["observation"] = ObservationConfig(**data["observation"])
+        observation = dict(data["observation"])
+        # datasets made before the flood-fill carve was removed record the rays they were made with
+        if observation.pop("carve", "rays") != "rays":
+            raise ShardError("dataset.json: observation.carve: only 'rays' is supported")
+        data["observation"] = ObservationConfig(**observation)
         data["categories"] = tuple(data["categories"])
         return cls(**data)
 

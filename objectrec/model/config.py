@@ -58,28 +58,8 @@ class ModelConfig:
     """N_q, dual queries: the most parts an object can have [100]."""
     decoder_layers: int = 3
     """L, refinement blocks of the Dual-Query Motion Decoder [6]."""
-    masked_attention: bool = False
-    """Each refinement block's cross-attention is biased towards the points of
-    the query's current mask (Mask2Former's masked attention, made soft): the
-    bias is g · log σ(mask logits of the block's input queries), with one
-    learnable gate g per block that starts at 0, so a warm start computes what
-    its checkpoint did. Training then also supervises the masks of the
-    intermediate queries. False: every query attends to every point, as in the
-    paper."""
-    local_motion: int = 0
-    """Points K of the local motion head, 0: no such head. The head reads only
-    a part's neighbourhood: K/2 points of the query's mask and K/2 of the
-    points around it, as positions relative to the part's centre in units of
-    its size, normals and mask probabilities — no point features H, no
-    position in the object. Its joint-type log-probabilities are added to the
-    main head's (a product of experts), so that a part's type follows its own
-    shape and the body around it, not the object it belongs to; where that
-    changes a part's type, the part's axis, pivot and limits are the local
-    head's for the new type."""
     ffn: int = 256
     """Hidden width of the feed-forward layers."""
-    dropout: float = 0.0
-    """Dropout in attention and feed-forward layers."""
     text_dim: int = 384
     """Dimension of the fixed text prototypes (all-MiniLM-L6-v2)."""
     part_classes: tuple[str, ...] = PART_CLASSES
@@ -99,11 +79,6 @@ class ModelConfig:
     def __post_init__(self) -> None:
         if self.local_k < 0 or self.local_width <= 0:
             raise ValueError("ModelConfig: local_k must be >= 0 and local_width > 0")
-        if self.local_motion < 0 or self.local_motion % 2:
-            raise ValueError(
-                f"ModelConfig.local_motion: must be 0 or an even number of points, "
-                f"got {self.local_motion}"
-            )
         if self.position_bands < 0:
             raise ValueError(f"ModelConfig.position_bands: must be >= 0, got {self.position_bands}")
         if not 0.0 <= self.crease_share < 1.0:

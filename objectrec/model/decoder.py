@@ -8,18 +8,12 @@ Shapes (B objects, M points, Q = N_q queries, N_c part classes, K categories):
   cross-attention from the queries to H (keys carry the point positions),
   feed-forward; Q_c^l = Q_c^{l-1} + Δ_c, Q_p^l = Q_p^{l-1} + Δ_p; part-class
   logits S_p^l (B, Q, N_c) are cosine similarities with the fixed text
-  prototypes, whose softmax-weighted mean is fused back into Q_c;
-- with ``ModelConfig.masked_attention``, block l's cross-attention adds the
-  bias g_l · log σ(m^{l-1}) (B, 1, Q, M): g_l is 10 × a learnable gate that
-  starts at 0, m^{l-1} the mask logits of its input queries
-  (``mask_logits(Q_c^{l-1})``, no gradient through the bias); those L masks
-  are returned for deep supervision.
+  prototypes, whose softmax-weighted mean is fused back into Q_c.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
 from dataclasses import dataclass
 
 import torch
@@ -44,19 +38,14 @@ class _Attention(nn.Module):
         self.q, self.k, self.v = nn.Linear(dim, dim), nn.Linear(dim, dim), nn.Linear(dim, dim)
         self.out = nn.Linear(dim, dim)
 
-    def forward(
-        self, q: torch.Tensor, k: torch.Tensor, v: torch.Tensor, bias: torch.Tensor | None = None
-    ) -> torch.Tensor:
-        """``bias``: None, or (B, 1, Tq, Tk) added to the attention logits of every head."""
+    def forward(self, q: torch.Tensor, k: torch.Tensor, v: torch.Tensor) -> torch.Tensor:
         B, Tq, D = q.shape
         h = self.heads
 
         def split(x: torch.Tensor) -> torch.Tensor:
             return x.view(B, x.shape[1], h, D // h).transpose(1, 2)
 
-        a = F.scaled_dot_product_attention(
-            split(self.q(q)), split(self.k(k)), split(self.v(v)), attn_mask=bias
-        )
+        a = F.scaled_dot_product_attention(split(self.q(q)), split(self.k(k)), split(self.v(v)))
         return self.out(a.transpose(1, 2).reshape(B, Tq, D))
 
 
@@ -82,16 +71,6 @@ class QueryInit(nn.Module):
         return qc, qp, self.category(g)
 
 
-_LOG_FLOOR = 20.0
-"""The masked-attention bias's log σ is floored at -20, so that a point no mask
-covers still has a finite logit."""
-
-_GATE_SCALE = 10.0
-"""The masked-attention gate is this times its parameter: Adam moves a
-parameter by about the learning rate per step, so an unscaled gate would need
-10⁴ steps at 10⁻⁴ to reach 1, longer than a fine-tune."""
-
-
 class RefinementBlock(nn.Module):
     """One refinement of (Q_c, Q_p) against H; returns (Q_c, Q_p, S_p)."""
 
@@ -113,7 +92,6 @@ class RefinementBlock(nn.Module):
         self.to_text = nn.Linear(d, cfg.text_dim)
         self.from_text = nn.Linear(cfg.text_dim, d)
         self.logit_scale = nn.Parameter(torch.tensor(math.log(10.0)))
-        self.mask_gate = nn.Parameter(torch.zeros(())) if cfg.masked_attention else None
 
     def pass_through(self) -> None:
         """Zero the last projection of every residual branch, so that the block
@@ -124,17 +102,11 @@ class RefinementBlock(nn.Module):
             nn.init.zeros_(layer.weight)
             nn.init.zeros_(layer.bias)
 
-    def forward(self, qc, qp, h_keys, h, pos_enc, prototypes, masks=None):
-        """``masks``: None, or the mask logits (B, Q, M) of the input queries, which
-        bias the cross-attention when the block has a gate (masked attention)."""
-        bias = None
-        if masks is not None and self.mask_gate is not None:
-            log_p = F.logsigmoid(masks.detach()).clamp_min(-_LOG_FLOOR)
-            bias = (_GATE_SCALE * self.mask_gate * log_p)[:, None]
+    def forward(self, qc, qp, h_keys, h, pos_enc, prototypes):
         pe = pos_enc(qp)
         x = self.norm_self(qc)
         qc = qc + self.self_attn(x + pe, x + pe, x)
-        qc = qc + self.cross_attn(self.norm_cross(qc) + pe, h_keys, h, bias)
+        qc = qc + self.cross_attn(self.norm_cross(qc) + pe, h_keys, h)
         qc = qc + self.ffn(self.norm_ffn(qc))
         qp = qp + self.delta_p(qc)
         # part-class logits against the text prototypes, and their retrieval
@@ -153,15 +125,12 @@ class DecoderOutput:
         position: Q_p^L (B, Q, 3), the part centroids.
         part_logits: S_p^l for every layer, each (B, Q, N_c); the last is S_p^L.
         category_logits: S_o (B, K).
-        aux_masks: with masked attention, the mask logits (B, Q, M) of the queries
-            entering each block (Q_c^0 … Q_c^{L-1}); empty otherwise.
     """
 
     content: torch.Tensor
     position: torch.Tensor
     part_logits: tuple[torch.Tensor, ...]
     category_logits: torch.Tensor
-    aux_masks: tuple[torch.Tensor, ...] = ()
 
 
 class DualQueryMotionDecoder(nn.Module):
@@ -174,23 +143,11 @@ class DualQueryMotionDecoder(nn.Module):
         self.blocks = nn.ModuleList(RefinementBlock(cfg) for _ in range(cfg.decoder_layers))
         self.register_buffer("prototypes", prototypes.float(), persistent=False)
 
-    def forward(
-        self,
-        h: torch.Tensor,
-        f_geo: torch.Tensor,
-        points: torch.Tensor,
-        mask_logits: Callable[[torch.Tensor], torch.Tensor] | None = None,
-    ) -> DecoderOutput:
-        """``mask_logits``: Q_c (B, Q, d2) -> (B, Q, M), the mask head, which
-        masked attention needs (ignored without it)."""
+    def forward(self, h: torch.Tensor, f_geo: torch.Tensor, points: torch.Tensor) -> DecoderOutput:
         qc, qp, category = self.init(h, f_geo)
         h_keys = h + self.pos_enc(points)
-        masked = mask_logits is not None and self.blocks[0].mask_gate is not None
-        logits, masks = [], []
+        logits = []
         for block in self.blocks:
-            m = mask_logits(qc) if masked else None
-            qc, qp, s = block(qc, qp, h_keys, h, self.pos_enc, self.prototypes, m)
+            qc, qp, s = block(qc, qp, h_keys, h, self.pos_enc, self.prototypes)
             logits.append(s)
-            if m is not None:
-                masks.append(m)
-        return DecoderOutput(qc, qp, tuple(logits), category, tuple(masks))
+        return DecoderOutput(qc, qp, tuple(logits), category)

@@ -8,7 +8,6 @@
     queries = decoder(H, F_geo, points)       # Q_c, Q_p, S_p, S_o
     articulation = regressor(queries, H)      # masks, confidence, joints
     parents = tree(S_p^L, r)                  # (B, Q, Q + 1)
-    local = local_motion(points, normals, masks)  # per-type motion, optional
 """
 
 from __future__ import annotations
@@ -23,7 +22,7 @@ from torch import nn
 from .config import ModelConfig
 from .decoder import DualQueryMotionDecoder
 from .geometry import GeometryEncoder, sample_latent
-from .kinematic import ArticulationRegressor, KinematicTreePredictor, LocalMotionHead
+from .kinematic import ArticulationRegressor, KinematicTreePredictor
 from .reasoner import PartAwareSemanticReasoner
 
 __all__ = ["MODULE_GROUPS", "ModelOutput", "MonoArtNet", "build_model", "load_prototypes"]
@@ -37,7 +36,6 @@ MODULE_GROUPS: dict[str, tuple[str, ...]] = {
     "decoder": ("decoder.pos_enc", "decoder.blocks"),
     "regressor": ("regressor",),
     "tree": ("tree",),
-    "local": ("local_motion",),
 }
 """Parameter groups by name prefix, for the training stages' freezing schedule."""
 
@@ -59,25 +57,16 @@ class ModelOutput:
     Attributes:
         masks: (B, Q, M) part-mask logits.
         confidence: (B, Q) confidence logits (sigmoid: the query is a real part).
-        type_logits: (B, Q, T) joint-type logits of the main head
-            (``ModelConfig.joint_types``); :meth:`joint_motion` combines
-            them with the local head's.
+        type_logits: (B, Q, T) joint-type logits (``ModelConfig.joint_types``).
         axis: (B, Q, 3) unit joint axes.
         pivot: (B, Q, 3) points on the joint axes (Q_p + Δ_o).
         limits: (B, Q, 2) joint range as (centre, span): [centre - span, centre + span].
         part_logits: (B, Q, N_c) part-class logits S_p^L.
         aux_part_logits: S_p^l of the earlier layers, each (B, Q, N_c).
-        aux_masks: with masked attention, the mask logits (B, Q, M) of the queries
-            entering each refinement block; empty otherwise.
         parent_logits: (B, Q, Q + 1) parent scores; column Q is the root candidate.
         category_logits: (B, K) object-category logits S_o.
         centroids: (B, Q, 3) Q_p^L, the part centroids.
         point_features: (B, M, d2) H.
-        local_type_logits: (B, Q, T) the local motion head's type logits, or
-            None without one (``ModelConfig.local_motion`` = 0).
-        local_axis, local_pivot, local_limits: (B, Q, T, 3), (B, Q, T, 3),
-            (B, Q, T, 2) its axis, pivot and (centre, span) limits for each
-            joint type, or None.
     """
 
     masks: torch.Tensor
@@ -92,40 +81,12 @@ class ModelOutput:
     category_logits: torch.Tensor
     centroids: torch.Tensor
     point_features: torch.Tensor
-    aux_masks: tuple[torch.Tensor, ...] = ()
-    local_type_logits: torch.Tensor | None = None
-    local_axis: torch.Tensor | None = None
-    local_pivot: torch.Tensor | None = None
-    local_limits: torch.Tensor | None = None
 
     def joint_motion(self) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]:
         """Joint-type log-probabilities (B, Q, T), axes (B, Q, 3), pivots
-        (B, Q, 3) and limits (B, Q, 2) of the queries.
-
-        Without a local head, the main head's. With one, the types are the
-        normalised product of both heads' distributions; a query whose most
-        likely type is then not the main head's takes that type's axis, pivot
-        and limits from the local head, since the main head's were made for
-        the motion it believed in.
-        """
+        (B, Q, 3) and limits (B, Q, 2) of the queries, in float32."""
         logp = self.type_logits.float().log_softmax(-1)
-        axis, pivot, limits = self.axis.float(), self.pivot.float(), self.limits.float()
-        if self.local_type_logits is None:
-            return logp, axis, pivot, limits
-        both = (logp + self.local_type_logits.float().log_softmax(-1)).log_softmax(-1)
-        best = both.argmax(-1)
-        switched = (best != logp.argmax(-1))[..., None]
-
-        def of_best(x: torch.Tensor) -> torch.Tensor:  # (B, Q, T, C) -> (B, Q, C)
-            index = best[..., None, None].expand(-1, -1, 1, x.shape[-1])
-            return x.float().gather(2, index)[:, :, 0]
-
-        return (
-            both,
-            torch.where(switched, of_best(self.local_axis), axis),
-            torch.where(switched, of_best(self.local_pivot), pivot),
-            torch.where(switched, of_best(self.local_limits), limits),
-        )
+        return logp, self.axis.float(), self.pivot.float(), self.limits.float()
 
 
 class MonoArtNet(nn.Module):
@@ -139,13 +100,11 @@ class MonoArtNet(nn.Module):
         decoder: DualQueryMotionDecoder,
         regressor: ArticulationRegressor,
         tree: KinematicTreePredictor,
-        local_motion: LocalMotionHead | None = None,
     ) -> None:
         super().__init__()
         self.cfg = cfg
         self.encoder, self.reasoner, self.decoder = encoder, reasoner, decoder
         self.regressor, self.tree = regressor, tree
-        self.local_motion = local_motion
 
     def features(
         self, points: torch.Tensor, normals: torch.Tensor, latent: torch.Tensor | None = None
@@ -156,21 +115,12 @@ class MonoArtNet(nn.Module):
         return f_geo, self.reasoner(points, normals, f_geo)
 
     def forward(
-        self,
-        points: torch.Tensor,
-        normals: torch.Tensor,
-        latent: torch.Tensor | None = None,
-        local_motion: bool = True,
+        self, points: torch.Tensor, normals: torch.Tensor, latent: torch.Tensor | None = None
     ) -> ModelOutput:
-        """``local_motion=False`` leaves the local head's outputs None, for a
-        caller that runs the head on the masks itself (training stage V)."""
         f_geo, h = self.features(points, normals, latent)
-        q = self.decoder(h, f_geo, points, lambda qc: self.regressor.mask_logits(qc, h))
+        q = self.decoder(h, f_geo, points)
         art = self.regressor(q.content, q.position, h, points)
         parents = self.tree(q.part_logits[-1], art["representation"])
-        local = {}
-        if self.local_motion is not None and local_motion:
-            local = self.local_motion(points, normals, art["masks"])
         return ModelOutput(
             masks=art["masks"],
             confidence=art["confidence"],
@@ -184,11 +134,6 @@ class MonoArtNet(nn.Module):
             category_logits=q.category_logits,
             centroids=q.position,
             point_features=h,
-            aux_masks=q.aux_masks,
-            local_type_logits=local.get("type_logits"),
-            local_axis=local.get("axis"),
-            local_pivot=local.get("pivot"),
-            local_limits=local.get("limits"),
         )
 
     def parameter_groups(self) -> dict[str, list[nn.Parameter]]:
@@ -213,5 +158,4 @@ def build_model(cfg: ModelConfig) -> MonoArtNet:
         decoder=DualQueryMotionDecoder(cfg, load_prototypes(cfg.part_classes)),
         regressor=ArticulationRegressor(cfg),
         tree=KinematicTreePredictor(cfg),
-        local_motion=LocalMotionHead(cfg) if cfg.local_motion else None,
     )

@@ -95,7 +95,7 @@ def triquery(planes: torch.Tensor, points: torch.Tensor, extent: float) -> torch
 class _TransformerLayer(nn.Module):
     """Pre-norm self-attention + feed-forward over tokens (B, T, w)."""
 
-    def __init__(self, width: int, heads: int, ffn: int, dropout: float) -> None:
+    def __init__(self, width: int, heads: int, ffn: int) -> None:
         super().__init__()
         self.heads = heads
         self.norm1 = nn.LayerNorm(width)
@@ -103,15 +103,11 @@ class _TransformerLayer(nn.Module):
         self.proj = nn.Linear(width, width)
         self.norm2 = nn.LayerNorm(width)
         self.ffn = nn.Sequential(nn.Linear(width, ffn), nn.GELU(), nn.Linear(ffn, width))
-        self.dropout = dropout
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         B, T, W = x.shape
         q, k, v = self.qkv(self.norm1(x)).view(B, T, 3, self.heads, W // self.heads).unbind(2)
-        a = F.scaled_dot_product_attention(
-            q.transpose(1, 2), k.transpose(1, 2), v.transpose(1, 2),
-            dropout_p=self.dropout if self.training else 0.0,
-        )  # fmt: skip
+        a = F.scaled_dot_product_attention(q.transpose(1, 2), k.transpose(1, 2), v.transpose(1, 2))
         x = x + self.proj(a.transpose(1, 2).reshape(B, T, W))
         return x + self.ffn(self.norm2(x))
 
@@ -175,8 +171,7 @@ class PartAwareSemanticReasoner(nn.Module):
         self.lift = nn.Linear(cfg.d1 + 1, w)
         self.position = nn.Parameter(torch.randn(3 * cfg.triplane**2, w) * 0.02)
         self.layers = nn.ModuleList(
-            _TransformerLayer(w, cfg.contrast_heads, 2 * w, cfg.dropout)
-            for _ in range(cfg.contrast_layers)
+            _TransformerLayer(w, cfg.contrast_heads, 2 * w) for _ in range(cfg.contrast_layers)
         )
         self.norm = nn.LayerNorm(w)
         self.log_temperature = nn.Parameter(torch.tensor(math.log(0.1)))

@@ -2,16 +2,15 @@
 
     objectrec train --data .scratch/data/train --out runs/monoart \\
         [--steps 150,50,1000,100] [--lr 5e-4] [--batch-size 4] [--points 2048] \\
-        [--queries 24] [--decoder-layers 3] [--triplane 24] [--d2 128] [--masked-attention] \\
-        [--local-motion 384] [--local-draws 4] [--local-mask-noise 1.0] [--no-triplet] \\
+        [--queries 24] [--decoder-layers 3] [--triplane 24] [--d2 128] \\
         [--match-score 1.0] [--local-k 16] \\
         [--position-bands 8] [--init CHECKPOINT] [--device cpu|cuda] [--threads N] [--amp] \\
         [--resume] [-v]
 
-Runs the four stages in order, and a fifth for a local motion head (``--steps``
-gives each stage's step count), shows a progress bar with the ETA, writes
-``OUT/log.csv``, checkpoints to ``OUT/last/`` (``--resume`` continues from it)
-and the trained network to ``OUT/final/``. Exit code 0 on success, 1 on a
+Runs the four stages in order (``--steps`` gives each stage's step count),
+shows a progress bar with the ETA, writes ``OUT/log.csv``, checkpoints to
+``OUT/last/`` (``--resume`` continues from it) and the trained network to
+``OUT/final/``. Exit code 0 on success, 1 on a
 training error, 2 on bad arguments.
 """
 
@@ -35,7 +34,7 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--out", required=True, help="run folder")
     p.add_argument(
         "--steps", default="150,50,1000,100",
-        help="steps of stages I,II,III,IV[,V] (V: the local motion head alone; default 0)",
+        help="steps of stages I,II,III,IV",
     )  # fmt: skip
     p.add_argument("--lr", type=float, default=5e-4, help="base learning rate of every stage")
     p.add_argument("--batch-size", type=int, default=4)
@@ -53,37 +52,8 @@ def _parser() -> argparse.ArgumentParser:
     )  # fmt: skip
     p.add_argument("--d2", type=int, default=ModelConfig.d2)
     p.add_argument(
-        "--masked-attention", action="store_true",
-        help="bias each decoder block's cross-attention towards its queries' masks, gated from 0 "
-        "(ModelConfig.masked_attention; kept when --init's has it)",
-    )  # fmt: skip
-    p.add_argument(
-        "--local-motion", type=int, default=None, metavar="K",
-        help="a local motion head reading K points of each part's neighbourhood "
-        "(ModelConfig.local_motion; default: --init's, or 0: none)",
-    )  # fmt: skip
-    p.add_argument(
-        "--no-triplet", action="store_true", help="ablation: no triplet loss in any stage"
-    )
-    p.add_argument(
         "--match-score", type=float, default=1.0,
         help="weight of the confidence reward in matching (0: the paper's mask-only cost)",
-    )  # fmt: skip
-    p.add_argument(
-        "--roll", type=float, default=0.0,
-        help="probability of turning an object a quarter turn about its front axis (y)",
-    )  # fmt: skip
-    p.add_argument(
-        "--stretch", type=float, default=0.0,
-        help="largest relative stretch of an object along each axis (0.2: factors in [1/1.2, 1.2])",
-    )  # fmt: skip
-    p.add_argument(
-        "--local-draws", type=int, default=1,
-        help="stage V: neighbourhood draws of the local head per network forward",
-    )  # fmt: skip
-    p.add_argument(
-        "--local-mask-noise", type=float, default=0.0,
-        help="stage V: strength of the noise on the masks the local head reads (0: none)",
     )  # fmt: skip
     p.add_argument("--checkpoint-every", type=int, default=200)
     p.add_argument("--device", default="cpu")
@@ -102,7 +72,7 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--init", metavar="CHECKPOINT",
         help="warm start: the network is the checkpoint's (plus --local-k, --position-bands, "
-        "--decoder-layers, --triplane, --masked-attention), its weights loaded",
+        "--decoder-layers, --triplane), its weights loaded",
     )  # fmt: skip
     p.add_argument("--resume", action="store_true", help="continue from OUT/last")
     p.add_argument("-v", "--verbose", action="store_true")
@@ -114,26 +84,18 @@ def _stages(args: argparse.Namespace):
         steps = [int(x) for x in args.steps.split(",")]
     except ValueError:
         steps = []
-    if len(steps) == 4:
-        steps.append(0)
-    if len(steps) != 5:
-        raise ValueError(
-            f"--steps: expected four or five comma-separated integers, got {args.steps!r}"
-        )
+    if len(steps) != 4:
+        raise ValueError(f"--steps: expected four comma-separated integers, got {args.steps!r}")
     stages = []
     for stage, n in zip(default_stages(lr=args.lr), steps, strict=True):
         ratio = n / max(stage.steps, 1)
-        losses = tuple(t for t in stage.losses if not (args.no_triplet and t == "triplet"))
         stages.append(
             replace(
-                stage, steps=n, losses=losses, warmup=min(stage.warmup, n // 5),
+                stage, steps=n, warmup=min(stage.warmup, n // 5),
                 # a warm start has learnt motion already: no ramp
                 motion_ramp=0 if args.init else round(stage.motion_ramp * ratio),
             )
         )  # fmt: skip
-    if args.no_triplet:
-        # stage I optimises nothing but the triplet loss: without it, skip it
-        stages[0] = replace(stages[0], steps=0)
     return tuple(stages)
 
 
@@ -149,8 +111,6 @@ def main(argv: list[str] | None = None) -> int:
             data=tuple(args.data), out=args.out, stages=_stages(args), batch_size=args.batch_size,
             points=args.points, checkpoint_every=args.checkpoint_every, device=args.device,
             amp=args.amp, threads=args.threads, seed=args.seed, match_score=args.match_score,
-            roll=args.roll, stretch=args.stretch,
-            local_draws=args.local_draws, local_mask_noise=args.local_mask_noise,
         )  # fmt: skip
         if args.init:
             model_cfg = ModelConfig.from_dict(read_config(args.init)["model"])
@@ -169,10 +129,6 @@ def main(argv: list[str] | None = None) -> int:
             model_cfg = replace(model_cfg, local_k=args.local_k)
         if args.position_bands is not None:
             model_cfg = replace(model_cfg, position_bands=args.position_bands)
-        if args.masked_attention:
-            model_cfg = replace(model_cfg, masked_attention=True)
-        if args.local_motion is not None:
-            model_cfg = replace(model_cfg, local_motion=args.local_motion)
     except (ValueError, KeyError, OSError, CheckpointError) as e:
         sys.stderr.write(f"objectrec train: {e}\n")
         return 2

@@ -6,7 +6,6 @@ from dataclasses import asdict, dataclass, field, fields, replace
 from typing import Any
 
 __all__ = [
-    "LOCAL_TERMS",
     "LOSS_TERMS",
     "MODULE_GROUP_NAMES",
     "StageConfig",
@@ -26,21 +25,14 @@ LOSS_TERMS: tuple[str, ...] = (
     "origin",
     "limits",
     "structure",
-    "local_type",
-    "local_axis",
-    "local_origin",
-    "local_limits",
 )
 """Every named loss term (see :class:`~objectrec.train.criterion.SetCriterion`)."""
 
 MOTION_TERMS: tuple[str, ...] = ("type", "axis", "origin", "limits")
 """The terms of ℓ_motion, whose weight is ramped up in stage III."""
 
-LOCAL_TERMS: tuple[str, ...] = ("local_type", "local_axis", "local_origin", "local_limits")
-"""ℓ_motion of the local motion head (``ModelConfig.local_motion``), not ramped."""
-
 MODULE_GROUP_NAMES: tuple[str, ...] = (
-    "encoder", "reasoner", "query_init", "decoder", "regressor", "tree", "local",
+    "encoder", "reasoner", "query_init", "decoder", "regressor", "tree",
 )  # fmt: skip
 
 
@@ -78,18 +70,12 @@ def default_stages(scale: float = 1.0, lr: float = 5e-4) -> tuple[StageConfig, .
     """The paper's four stages (App. A.2), ``scale`` x 1000 steps in the paper's
     epoch proportions 100 : 20 : 100 : 30 ... compressed: stage III gets the
     largest share here, since it is where the parts and joints are learnt.
-
-    A fifth, V, is not the paper's: the local motion head
-    (``ModelConfig.local_motion``) learns alone on the masks of the network
-    trained before it, frozen. It learns in stage III too; a network without
-    such a head skips its terms (see :func:`objectrec.train.loop.train`).
     """
 
     def n(x: float) -> int:
         return max(1, round(x * scale))
 
-    motion = ("type", "axis", "origin", "limits")
-    stage3 = ("triplet", "mask_focal", "mask_dice", "score", "part_class", *motion, *LOCAL_TERMS)
+    stage3 = ("triplet", "mask_focal", "mask_dice", "score", "part_class", *MOTION_TERMS)
     return (
         StageConfig("I", n(150), ("triplet",), ("encoder", "reasoner"), lr, n(20)),
         StageConfig("II", n(50), ("category",), ("query_init",), lr, n(10)),
@@ -97,13 +83,12 @@ def default_stages(scale: float = 1.0, lr: float = 5e-4) -> tuple[StageConfig, .
             "III",
             n(1000),
             stage3,
-            ("encoder", "reasoner", "query_init", "decoder", "regressor", "local"),
+            ("encoder", "reasoner", "query_init", "decoder", "regressor"),
             lr,
             n(50),
             motion_ramp=n(400),
         ),
         StageConfig("IV", n(100), ("structure",), ("tree",), lr, n(10)),
-        StageConfig("V", n(100), LOCAL_TERMS, ("local",), lr, n(10)),
     )
 
 
@@ -152,24 +137,6 @@ class TrainConfig:
     """Max gradient norm (paper: 0.1)."""
     flip: bool = True
     """Augment by mirroring objects in x (joints mirrored with them)."""
-    roll: float = 0.0
-    """Probability of turning an object a quarter turn about its front axis (y),
-    joints with it (:func:`objectrec.train.targets.roll_y`): side hinges become
-    top and bottom ones, so motion is read from geometry, not from which way is up."""
-    stretch: float = 0.0
-    """Largest relative stretch S of an object along each axis: factors drawn
-    log-uniformly from [1 / (1 + S), 1 + S], one per axis, joints with them
-    (:func:`objectrec.train.targets.stretch_xyz`); 0: off."""
-    local_draws: int = 1
-    """In a stage that trains the local motion head alone (V), how many times
-    it reads each part per step: the frozen network runs once, the head draws
-    a fresh neighbourhood (and fresh mask noise) each time, and the loss is
-    their mean. More samples per network forward, which is the step's cost."""
-    local_mask_noise: float = 0.0
-    """In such a stage, the strength of the noise added to the mask logits the
-    head reads (:func:`objectrec.train.targets.perturb_masks`; 0: none), so
-    that it learns on masks as imperfect as the network's on structures it
-    never saw. The matching, and so the targets, use the clean masks."""
     checkpoint_every: int = 200
     """Steps between checkpoints (and at the end of every stage)."""
     log_every: int = 10
@@ -189,16 +156,6 @@ class TrainConfig:
             raise ValueError(f"TrainConfig.weights: unknown loss terms {bad}")
         if self.batch_size <= 0 or self.points <= 0:
             raise ValueError("TrainConfig: batch_size and points must be > 0")
-        if not 0.0 <= self.roll <= 1.0:
-            raise ValueError(f"TrainConfig: roll must be in [0, 1], got {self.roll}")
-        if not self.stretch >= 0.0:
-            raise ValueError(f"TrainConfig: stretch must be >= 0, got {self.stretch}")
-        if self.local_draws < 1:
-            raise ValueError(f"TrainConfig: local_draws must be >= 1, got {self.local_draws}")
-        if not self.local_mask_noise >= 0.0:
-            raise ValueError(
-                f"TrainConfig: local_mask_noise must be >= 0, got {self.local_mask_noise}"
-            )
 
     @property
     def total_steps(self) -> int:

@@ -5,8 +5,7 @@ computes every requested term by name (``loss_<group>`` methods, selected by
 :data:`_GROUPS`), and returns the weighted total and the unweighted terms:
 
 - ``triplet``: ℓ_triplet over point embeddings H, learnable temperature τ;
-- ``mask_focal``, ``mask_dice``: ℓ_mask on matched queries (focal γ, Dice),
-  plus, with masked attention, the mean over the intermediate queries' masks;
+- ``mask_focal``, ``mask_dice``: ℓ_mask on matched queries (focal γ, Dice);
 - ``score``: quality focal loss of the confidence against the matched mask
   IoU (0 for unmatched queries);
 - ``category``: CE of the object category;
@@ -16,10 +15,7 @@ computes every requested term by name (``loss_<group>`` methods, selected by
   predicted axis's sign, since the axis term is unsigned): ℓ_motion on
   matched queries;
 - ``structure``: CE of the parent of each matched query over the queries and
-  the root candidate;
-- ``local_type``, ``local_axis``, ``local_origin``, ``local_limits``: the
-  motion terms of the local motion head (a network with the head only), its
-  axis, pivot and limits read for the true joint type.
+  the root candidate.
 """
 
 from __future__ import annotations
@@ -31,7 +27,7 @@ import torch.nn.functional as F
 
 from objectrec.model.network import ModelOutput
 
-from .config import LOCAL_TERMS, MOTION_TERMS, TrainConfig
+from .config import MOTION_TERMS, TrainConfig
 from .matcher import HungarianMatcher
 from .targets import Batch
 
@@ -44,7 +40,6 @@ _GROUPS: dict[str, tuple[str, ...]] = {
     "part_class": ("part_class",),
     "motion": MOTION_TERMS,
     "structure": ("structure",),
-    "local": LOCAL_TERMS,
 }
 
 
@@ -120,26 +115,17 @@ class SetCriterion:
         return {"triplet": torch.stack(losses).mean()}
 
     def loss_masks(self, out: ModelOutput, batch: Batch, matches) -> dict[str, torch.Tensor]:
-        """Focal + Dice on matched masks; quality focal loss on every confidence.
-
-        With masked attention, the masks of every block's input queries are
-        matched as the final ones and their mean focal and Dice terms are added
-        to the final masks' (deep supervision: the final masks keep their weight).
-        """
+        """Focal + Dice on matched masks; quality focal loss on every confidence."""
         gamma, beta = self.cfg.focal_gamma, self.cfg.score_beta
-        layers = (out.masks, *out.aux_masks)
-        focal, dice = [[] for _ in layers], [[] for _ in layers]
-        score = []
+        focal, dice, score = [], [], []
         for b, (q, p) in enumerate(matches):
             y = batch.parts[b].masks[p].float()
-            for layer, masks in enumerate(layers):
-                x = masks[b, q].float()
-                prob = x.sigmoid()
-                ce = F.binary_cross_entropy_with_logits(x, y, reduction="none")
-                pt = prob * y + (1 - prob) * (1 - y)
-                focal[layer].append((ce * (1 - pt) ** gamma).mean(1))
-                dice[layer].append(1 - (2 * (prob * y).sum(1) + 1) / (prob.sum(1) + y.sum(1) + 1))
             x = out.masks[b, q].float()
+            prob = x.sigmoid()
+            ce = F.binary_cross_entropy_with_logits(x, y, reduction="none")
+            pt = prob * y + (1 - prob) * (1 - y)
+            focal.append((ce * (1 - pt) ** gamma).mean(1))
+            dice.append(1 - (2 * (prob * y).sum(1) + 1) / (prob.sum(1) + y.sum(1) + 1))
             with torch.no_grad():
                 hard = x > 0
                 inter = (hard & (y > 0.5)).sum(1).float()
@@ -151,16 +137,12 @@ class SetCriterion:
                 c, target, reduction="none"
             )
             score.append(qfl.sum() / max(len(q), 1))
-
-        def final_plus_aux(per_layer: list[list[torch.Tensor]]) -> torch.Tensor:
-            if not per_layer[0]:
-                return out.masks.sum() * 0
-            means = [torch.cat(v).mean() for v in per_layer]
-            return means[0] + (torch.stack(means[1:]).mean() if len(means) > 1 else 0)
-
+        if not focal:
+            zero = out.masks.sum() * 0
+            return {"mask_focal": zero, "mask_dice": zero, "score": torch.stack(score).mean()}
         return {
-            "mask_focal": final_plus_aux(focal),
-            "mask_dice": final_plus_aux(dice),
+            "mask_focal": torch.cat(focal).mean(),
+            "mask_dice": torch.cat(dice).mean(),
             "score": torch.stack(score).mean(),
         }
 
@@ -187,20 +169,6 @@ class SetCriterion:
             f: _gather(getattr(out, f), matches) for f in ("type_logits", "axis", "pivot", "limits")
         }
         return _motion_terms(pred, _true_motion(batch, matches))
-
-    def loss_local(self, out: ModelOutput, batch: Batch, matches) -> dict[str, torch.Tensor]:
-        """The same terms for the local motion head, its axis, pivot and limits
-        read for the true joint type. They are apart from the main head's: the
-        two heads are experts trained separately and combined only at
-        inference (:meth:`~objectrec.model.network.ModelOutput.joint_motion`)."""
-        if out.local_type_logits is None:
-            raise ValueError("loss terms local_*: the network has no local motion head")
-        true = _true_motion(batch, matches)
-        rows = torch.arange(len(true["joint_type"]), device=true["joint_type"].device)
-        pred = {"type_logits": _gather(out.local_type_logits, matches)}
-        for name in ("axis", "pivot", "limits"):
-            pred[name] = _gather(getattr(out, f"local_{name}"), matches)[rows, true["joint_type"]]
-        return {f"local_{k}": v for k, v in _motion_terms(pred, true).items()}
 
     def loss_structure(self, out: ModelOutput, batch: Batch, matches) -> dict[str, torch.Tensor]:
         """CE of each matched query's parent among the Q queries and the root (index Q)."""

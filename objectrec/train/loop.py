@@ -36,9 +36,9 @@ from objectrec.model.config import ModelConfig
 from objectrec.model.network import MonoArtNet, build_model
 from objectrec.model.reconstructor import RECORDED_OPTIONS
 
-from .config import LOCAL_TERMS, LOSS_TERMS, StageConfig, TrainConfig
+from .config import LOSS_TERMS, StageConfig, TrainConfig
 from .criterion import SetCriterion
-from .targets import Batch, TrainingSet, collate_parts, perturb_masks
+from .targets import Batch, TrainingSet, collate_parts
 
 __all__ = ["StepInfo", "learning_rate", "train"]
 
@@ -132,53 +132,6 @@ def _inherited_options(init: str | Path | None) -> dict | None:
     return {**options, "inherited_from": str(init)} if options else None
 
 
-def _local_head_loss(
-    model: MonoArtNet,
-    batch: Batch,
-    criterion: SetCriterion,
-    losses: tuple[str, ...],
-    cfg: TrainConfig,
-    generator: torch.Generator,
-) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
-    """The loss of a step that trains the local motion head alone: the frozen
-    network runs once (without the head), the head reads its masks
-    ``cfg.local_draws`` times, each with a fresh neighbourhood and fresh
-    ``cfg.local_mask_noise``, and the terms are the mean over the draws, all
-    matched once on the clean masks."""
-
-    def autocast() -> torch.autocast:  # the forward passes only, as in every other step
-        return torch.autocast(batch.points.device.type, dtype=torch.bfloat16, enabled=cfg.amp)
-
-    with torch.no_grad(), autocast():
-        output = model(batch.points, batch.normals, local_motion=False)
-    matches = criterion.match(output, batch)
-    total = output.point_features.new_zeros((), dtype=torch.float32)
-    terms: dict[str, torch.Tensor] = {}
-    for _ in range(cfg.local_draws):
-        seen = perturb_masks(output.masks, batch.points, cfg.local_mask_noise, generator)
-        with autocast():
-            local = model.local_motion(batch.points, batch.normals, seen)
-        drawn = replace(
-            output, local_type_logits=local["type_logits"], local_axis=local["axis"],
-            local_pivot=local["pivot"], local_limits=local["limits"],
-        )  # fmt: skip
-        loss, values = criterion(drawn, batch, losses, matches=matches)
-        total = total + loss / cfg.local_draws
-        for name, value in values.items():
-            terms[name] = terms.get(name, 0.0) + value / cfg.local_draws
-    return total, terms
-
-
-def _without_local_head(cfg: TrainConfig) -> TrainConfig:
-    """``cfg`` for a network without a local motion head: its terms leave every
-    stage, and a stage left with no term runs no step."""
-    stages = []
-    for stage in cfg.stages:
-        losses = tuple(t for t in stage.losses if t not in LOCAL_TERMS)
-        stages.append(replace(stage, losses=losses, steps=stage.steps if losses else 0))
-    return replace(cfg, stages=tuple(stages))
-
-
 def _crease_share(roots: Sequence[str | Path]) -> float:
     """The ``crease_share`` every dataset in ``roots`` was sampled with (they must agree).
 
@@ -233,8 +186,6 @@ def train(
         if init is not None:
             new = load_weights(model, init, partial=True)
             log.info("warm start from %s (%d new tensors)", init, len(new))
-    if not model_cfg.local_motion:
-        cfg = _without_local_head(cfg)
     if cfg.threads > 0:
         torch.set_num_threads(cfg.threads)
     device = torch.device(cfg.device)
@@ -243,13 +194,7 @@ def train(
 
     shards = ShardDataset(list(cfg.data), classes=model_cfg.part_classes, cache_shards=10**6)
     data = TrainingSet(
-        shards,
-        cfg.points,
-        cfg.flip,
-        model_cfg.categories,
-        seed=cfg.seed + start_step,
-        roll=cfg.roll,
-        stretch=cfg.stretch,
+        shards, cfg.points, cfg.flip, model_cfg.categories, seed=cfg.seed + start_step
     )
     generator = torch.Generator().manual_seed(cfg.seed * 1000 + start_stage * 100 + start_step)
     loader = DataLoader(
@@ -257,7 +202,6 @@ def train(
         collate_fn=collate_parts, drop_last=True,
     )  # fmt: skip
     batches = _batches(loader)
-    noise = torch.Generator().manual_seed(cfg.seed * 1000 + start_stage * 100 + start_step + 1)
     criterion = SetCriterion(cfg, model.reasoner.log_temperature)
     out.mkdir(parents=True, exist_ok=True)
     log_path = out / "log.csv"
@@ -286,37 +230,24 @@ def train(
             stage = cfg.stages[si]
             params = _set_trainable(model, stage.trainable)
             first = start_step if si == start_stage else 0
-            if not params:  # stage V of a network without a local motion head
-                if stage.steps > first:
-                    raise ValueError(
-                        f"stage {stage.name}: its module groups {stage.trainable} "
-                        "have no parameters"
-                    )
-                continue
             opt = _optimizer(params, cfg, stage.lr)
             if first > 0:
                 _load_optimizer(last / "optimizer.safetensors", model, opt)
             features_only = set(stage.losses) == {"triplet"}
-            head_only = set(stage.trainable) == {"local"}  # the network frozen under the head
             for k in range(first, stage.steps):
                 t0 = time.perf_counter()
                 lr = learning_rate(stage, k, cfg.min_lr)
                 for g in opt.param_groups:
                     g["lr"] = lr
                 batch = next(batches).to(device)
-                if head_only:
-                    loss, terms = _local_head_loss(
-                        model, batch, criterion, stage.losses, cfg, noise
-                    )
-                else:
-                    motion = min(1.0, (k + 1) / stage.motion_ramp) if stage.motion_ramp else 1.0
-                    with torch.autocast(device.type, dtype=torch.bfloat16, enabled=cfg.amp):
-                        if features_only:
-                            _, h = model.features(batch.points, batch.normals)
-                            output = _FeaturesOnly(h)
-                        else:
-                            output = model(batch.points, batch.normals)
-                    loss, terms = criterion(output, batch, stage.losses, motion_scale=motion)
+                motion = min(1.0, (k + 1) / stage.motion_ramp) if stage.motion_ramp else 1.0
+                with torch.autocast(device.type, dtype=torch.bfloat16, enabled=cfg.amp):
+                    if features_only:
+                        _, h = model.features(batch.points, batch.normals)
+                        output = _FeaturesOnly(h)
+                    else:
+                        output = model(batch.points, batch.normals)
+                loss, terms = criterion(output, batch, stage.losses, motion_scale=motion)
                 loss_value = float(loss.detach())
                 if not math.isfinite(loss_value):
                     raise FloatingPointError(f"stage {stage.name} step {k}: loss is {loss_value}")

@@ -203,3 +203,18 @@ def test_procedural_objects_fuse_to_one_surface_labelled_by_the_nearest_part(cat
     # every door, lid and screen shows its front, so it gets points
     fronts = {k for k, link in enumerate(obj.links) if link.label in ("door", "screen")}
     assert fronts and fronts <= set(np.unique(obs.labels).tolist())
+
+
+def test_a_dataset_that_records_the_ray_carve_still_reads():
+    """Datasets made while ``carve`` was an option record ``"carve": "rays"``:
+    they read as before; one made with the flood fill is refused by name."""
+    from objectrec.data.errors import ShardError
+    from objectrec.data.shards import DatasetSpec
+
+    spec = DatasetSpec("train", ("Laptop",), 2, observation=ObservationConfig(points=512))
+    old = spec.to_json()
+    old["observation"]["carve"] = "rays"
+    assert DatasetSpec.from_json(old) == spec
+    old["observation"]["carve"] = "flood"
+    with pytest.raises(ShardError, match=r"dataset.json: observation.carve: only 'rays'"):
+        DatasetSpec.from_json(old)

@@ -136,39 +136,6 @@ def test_nothing_confident_gives_one_rigid_part(random_net, cabinet):
     assert len(obj.links[0].mesh.faces) == len(obs.mesh.faces)
 
 
-def test_joint_types_are_the_product_of_both_heads_and_the_winner_gives_the_axis(cabinet, tmp_path):
-    """With a local motion head, a joint's type is read from the product of the
-    main head's and the local head's distributions: a local head sure of
-    prismatic outvotes a main head leaning to revolute, and gives the joints
-    its axes for prismatic ones."""
-    _, obs = cabinet
-    torch.manual_seed(0)
-    model = build_model(dataclasses.replace(TINY, local_motion=16))
-    types = list(TINY.joint_types)
-    with torch.no_grad():
-        model.regressor.confidence[-1].bias.fill_(5.0)
-        model.regressor.joint_type.weight.zero_()
-        model.regressor.joint_type.bias.copy_(torch.tensor([0.0, 3.0, 0.0, 0.0]))
-        head = model.local_motion.type_head[-1]
-        head.weight.zero_()
-        head.bias.fill_(0.0)
-    folder = save_checkpoint(tmp_path / "lean", model)
-    lean = MonoArtReconstructor(folder).reconstruct(obs.mesh)
-    assert lean.joints and {j.type for j in lean.joints} == {JointType.REVOLUTE}
-    motion = model.local_motion.motion_head[-1]
-    slot = types.index("prismatic") * 8
-    with torch.no_grad():
-        head.bias[types.index("prismatic")] = 50.0
-        motion.weight.zero_()
-        motion.bias[slot : slot + 3] = torch.tensor([0.0, 0.0, 1.0])
-    folder = save_checkpoint(tmp_path / "sure", model)
-    sure = MonoArtReconstructor(folder).reconstruct(obs.mesh)
-    assert sure.joints and {j.type for j in sure.joints} == {JointType.PRISMATIC}
-    # the main head believed in revolute joints: the axes are the local head's
-    for joint in sure.joints:
-        np.testing.assert_allclose(np.abs(joint.axis), [0.0, 0.0, 1.0], atol=1e-6)
-
-
 def test_settings_override_the_config(random_net):
     r = MonoArtReconstructor(random_net, ReconstructorConfig(points=512), confidence=0.3)
     assert r.config.points == 512 and r.config.confidence == 0.3

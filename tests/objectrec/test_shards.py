@@ -262,37 +262,6 @@ def test_cli_generates_the_composite_catalogue_whose_category_training_ignores(t
     assert [items[k][3] for k in range(3)] == [-1, -1, -1]  # no category target
 
 
-def test_training_set_rolls_the_share_of_objects_it_is_asked_to(tmp_path):
-    import torch
-
-    from objectrec.data.dataset import ShardDataset
-    from objectrec.model.vocab import CATEGORIES as HEAD_CATEGORIES
-    from objectrec.train.targets import TrainingSet
-
-    out = tmp_path / "ds"
-    args = ["generate", "--count", "4", "--split", "train", "--out", str(out), "--points", "64",
-            "--resolution", "20", "--categories", "Refrigerator"]  # fmt: skip
-    assert main(args) == 0
-    shards = ShardDataset([out])
-
-    def items(roll):  # each from a fresh set: the roll's draws come after the points'
-        return [TrainingSet(shards, 48, False, HEAD_CATEGORIES, 3, roll)[k] for k in range(4)]
-
-    plain, never, always = items(0.0), items(0.0), items(1.0)
-    for a, b, c in zip(plain, never, always, strict=True):
-        torch.testing.assert_close(a[0], b[0])  # no roll: the same draws as before
-        torch.testing.assert_close(a[2], c[2])  # the same points, labels and category
-        assert a[3] == c[3]
-        # turned a quarter about y: y kept, (x, z) -> (z, -x) or (-z, x)
-        torch.testing.assert_close(c[0][:, 1], a[0][:, 1])
-        sign = 1.0 if torch.allclose(c[0][:, 0], a[0][:, 2], atol=1e-6) else -1.0
-        torch.testing.assert_close(c[0][:, 0], sign * a[0][:, 2])
-        torch.testing.assert_close(c[0][:, 2], -sign * a[0][:, 0])
-        torch.testing.assert_close(c[4].axis[:, 0], sign * a[4].axis[:, 2])
-    with pytest.raises(ValueError, match="roll must be a probability"):
-        TrainingSet(shards, 48, False, HEAD_CATEGORIES, roll=-0.1)
-
-
 def test_cli_preview_draws_a_contact_sheet(tmp_path):
     from PIL import Image
 

@@ -5,7 +5,6 @@ from __future__ import annotations
 import csv
 import dataclasses
 import itertools
-import math
 
 import numpy as np
 import pytest
@@ -22,7 +21,7 @@ from objectrec.train import (
     train,
 )
 from objectrec.train.cli import main
-from objectrec.train.targets import PartTargets, flip_x, perturb_masks, roll_y, stretch_xyz
+from objectrec.train.targets import PartTargets, flip_x
 
 TINY = ModelConfig(
     grid=16, encoder_width=8, triplane=8, triplane_width=16, d2=32, queries=6,
@@ -187,145 +186,6 @@ def test_flip_twice_is_identity_and_keeps_motion():
     torch.testing.assert_close(moved_then_mirrored, mirrored_then_moved, atol=1e-5, rtol=0)
 
 
-def test_roll_turns_motion_with_the_object_and_four_rolls_are_identity():
-    # 0 body; 1 door hinged at its left edge about +z; 2 drawer sliding out along -y
-    parts = PartTargets(
-        torch.ones(3, 4, dtype=torch.bool), torch.tensor([-1, 0, 0]), torch.tensor([0, 1, 2]),
-        torch.tensor([[0.0, 0, 1], [0.0, 0, 1], [0.0, -1, 0]]),
-        torch.tensor([[0.0, 0, 0], [-0.3, -0.2, 0.0], [0.0, 0, 0]]),
-        torch.tensor([[float("nan")] * 2, [0.0, 1.5], [0.0, 0.3]]),
-        torch.zeros(3, dtype=torch.long),
-    )  # fmt: skip
-    p = torch.tensor([[0.4, -0.3, 0.1], [-0.3, -0.2, 0.4], [0.1, -0.25, -0.2], [0.0, 0.1, 0.3]])
-    n = torch.nn.functional.normalize(p, dim=-1)
-    pr, nr, r = roll_y(p, n, parts, 1)
-    # the side hinge now runs along x (a top or bottom hinge); the drawer still slides out
-    torch.testing.assert_close(r.axis[1].abs(), torch.tensor([1.0, 0, 0]))
-    torch.testing.assert_close(r.axis[2], parts.axis[2])
-    torch.testing.assert_close(r.limits, parts.limits, equal_nan=True)
-    # lengths and the frame's extent are kept: still centred, longest side the same
-    torch.testing.assert_close(pr.norm(dim=-1), p.norm(dim=-1))
-    torch.testing.assert_close(nr[:, [2, 1, 0]] * torch.tensor([-1.0, 1, 1]), n)
-    torch.testing.assert_close(pr.abs().amax(0)[[2, 1, 0]], p.abs().amax(0))
-    # opening the door, then turning, is turning, then opening the turned door
-    for k in (1, 3):
-        pk, _, rk = roll_y(p, n, parts, k)
-        R = roll_y(torch.eye(3), torch.eye(3), parts, k)[0].T
-        moved_then_rolled = _rotate(p, parts.axis[1], parts.pivot[1], 0.7) @ R.T
-        rolled_then_moved = _rotate(pk, rk.axis[1], rk.pivot[1], 0.7)
-        torch.testing.assert_close(moved_then_rolled, rolled_then_moved, atol=1e-5, rtol=0)
-    back = (p, n, parts)
-    for _ in range(4):
-        back = roll_y(*back, 1)
-    torch.testing.assert_close(back[0], p, atol=1e-6, rtol=0)
-    torch.testing.assert_close(back[1], n, atol=1e-6, rtol=0)
-    torch.testing.assert_close(back[2].axis, parts.axis, atol=1e-6, rtol=0)
-    torch.testing.assert_close(back[2].pivot, parts.pivot, atol=1e-6, rtol=0)
-
-
-def test_stretch_moves_joints_with_the_object_and_keeps_the_frame():
-    # 0 body; 1 lid hinged about a tilted axis; 2 drawer sliding along a tilted direction
-    axis = torch.nn.functional.normalize(
-        torch.tensor([[0.0, 0, 1], [0.3, -0.5, 0.8], [0.2, -1, 0.1]]), dim=-1
-    )
-    parts = PartTargets(
-        torch.ones(3, 4, dtype=torch.bool), torch.tensor([-1, 0, 0]), torch.tensor([0, 1, 2]),
-        axis, torch.tensor([[0.0, 0, 0], [0.1, 0.2, 0.3], [0.0, -0.1, 0.0]]),
-        torch.tensor([[float("nan")] * 2, [-0.2, 1.5], [0.05, 0.3]]),
-        torch.zeros(3, dtype=torch.long),
-    )  # fmt: skip
-    extent = torch.tensor([1.0, 0.5, 0.8])  # the object's box before, centred on the origin
-    p = torch.tensor([[0.5, 0.25, 0.4], [-0.5, -0.25, -0.4], [0.1, -0.2, 0.3], [0.2, 0.1, -0.3]])
-    n = torch.nn.functional.normalize(
-        torch.tensor([[1.0, 1, 0], [0, 1, 1], [1, 0, 1], [0, 0, 1]]), dim=-1
-    )
-    f = torch.tensor([0.8, 1.2, 1.1])
-    ps, ns, s = stretch_xyz(p, n, parts, f.numpy(), extent.numpy())
-    scale = 1.0 / float((extent * f).max())
-    # still centred, longest side 1: the two corners went to the new box's corners
-    torch.testing.assert_close(ps[0] - ps[1], extent * f * scale)
-    assert float((ps[0] - ps[1]).max()) == pytest.approx(1.0)
-    # a normal stays normal to its tangent plane
-    tangent = torch.linalg.cross(n, torch.tensor([0.3, 0.5, 0.7]).expand_as(n))
-    assert ((tangent * f * scale) * ns).sum(-1).abs().max() < 1e-6
-    # sliding the drawer by its limit, then stretching, is stretching, then sliding by the new limit
-    slid = (p[2] + parts.limits[2, 1] * parts.axis[2]) * f * scale
-    torch.testing.assert_close(slid, ps[2] + s.limits[2, 1] * s.axis[2])
-    torch.testing.assert_close(s.axis.norm(dim=-1), torch.ones(3))
-    # the lid's plane of rotation stretches into the plane the new axis is normal to;
-    # angles stay
-    u = torch.linalg.cross(parts.axis[1], torch.tensor([1.0, 0, 0]))
-    for v in (u, torch.linalg.cross(parts.axis[1], u)):
-        assert float((v * f) @ s.axis[1]) == pytest.approx(0.0, abs=1e-6)
-    torch.testing.assert_close(s.limits[:2], parts.limits[:2], equal_nan=True)
-    # a hinge along x, y or z (the generators' are) maps onto the stretched hinge line
-    for k in range(3):
-        hinge = torch.eye(3)[k]
-        upright = dataclasses.replace(
-            parts, axis=torch.cat([parts.axis[:1], hinge[None], parts.axis[2:]])
-        )
-        _, _, su = stretch_xyz(p, n, upright, f.numpy(), extent.numpy())
-        torch.testing.assert_close(su.axis[1], hinge)
-        on_line = (parts.pivot[1] + 0.4 * hinge) * f * scale - su.pivot[1]
-        assert float(torch.linalg.cross(on_line, su.axis[1]).norm()) < 1e-6
-    # no stretch is no change
-    p1, n1, s1 = stretch_xyz(p, n, parts, [1.0, 1.0, 1.0], [1.0, 0.5, 0.8])
-    torch.testing.assert_close(n1, n)
-    torch.testing.assert_close(p1, p)
-    torch.testing.assert_close(s1.axis, parts.axis)
-    torch.testing.assert_close(s1.limits, parts.limits, equal_nan=True)
-
-
-def test_stretch_is_not_negative():
-    with pytest.raises(ValueError, match=r"stretch must be >= 0, got -0\.1"):
-        TrainConfig(stretch=-0.1)
-
-
-def test_local_draws_and_mask_noise_are_checked():
-    with pytest.raises(ValueError, match=r"local_draws must be >= 1, got 0"):
-        TrainConfig(local_draws=0)
-    with pytest.raises(ValueError, match=r"local_mask_noise must be >= 0, got -1"):
-        TrainConfig(local_mask_noise=-1.0)
-
-
-def test_mask_noise_is_seeded_local_to_the_part_and_grows_with_strength():
-    """Off at 0; the same seed gives the same noise; the bumps sit on the
-    query's own mask, so points far from it only move by the row's shift; and
-    a stronger noise leaves less of the mask as it was."""
-    g = torch.Generator().manual_seed(0)
-    near = torch.rand(60, 3, generator=g) * 0.3
-    far = near + 10.0  # a second cluster no bump of a mask on the first can reach
-    points = torch.cat([near, far])[None].expand(4, -1, -1)
-    masks = torch.full((4, 32, 120), -6.0)
-    masks[:, :, :60] = 6.0  # every query's part is the near cluster
-    assert perturb_masks(masks, points, 0.0) is masks
-    a = perturb_masks(masks, points, 2.0, torch.Generator().manual_seed(1))
-    b = perturb_masks(masks, points, 2.0, torch.Generator().manual_seed(1))
-    c = perturb_masks(masks, points, 2.0, torch.Generator().manual_seed(2))
-    torch.testing.assert_close(a, b)
-    assert not torch.equal(a, c)
-    change = a - masks
-    spread_near = change[..., :60].std(-1)
-    spread_far = change[..., 60:].std(-1)
-    # a bump centred on the far cluster is drawn with probability ~4 % per bump
-    assert (spread_far < 1e-3).float().mean() > 0.7
-    assert spread_near.median() > 0.1
-    grad = masks.clone().requires_grad_(True)
-    assert not perturb_masks(grad, points, 1.0).requires_grad
-
-    def kept(strength: float) -> float:
-        noisy = perturb_masks(masks, points, strength, torch.Generator().manual_seed(3)) > 0
-        clean = masks > 0
-        return float(((noisy & clean).sum(-1) / (noisy | clean).sum(-1)).mean())
-
-    assert kept(0.25) > kept(1.0) > kept(3.0)
-
-
-def test_roll_is_a_probability():
-    with pytest.raises(ValueError, match=r"roll must be in \[0, 1\], got 1.5"):
-        TrainConfig(roll=1.5)
-
-
 def test_learning_rate_warms_up_and_decays():
     stage = StageConfig("III", 100, ("mask_dice",), ("decoder",), lr=1e-3, warmup=10)
     rates = [learning_rate(stage, k, 1e-6) for k in range(100)]
@@ -369,75 +229,6 @@ def test_limits_are_read_along_the_predicted_axis_sign():
     assert float(same["axis"]) < 1e-6 and float(flipped["axis"]) < 1e-6
     # the flipped axis with the unflipped limits slides into the body: penalised
     assert float(loss([0.0, -1.0, 0.0], 0.0, 0.3)["limits"]) > 0.25
-
-
-def test_the_local_head_is_scored_for_the_true_joint_type():
-    """The local head's terms read its axis, pivot and limits for the true
-    type: right there and wrong for every other type, they are 0; right only
-    for another type, they are not. They are the main head's terms, renamed."""
-    from types import SimpleNamespace
-
-    from objectrec.train.criterion import SetCriterion
-
-    criterion = SetCriterion(TrainConfig(), torch.zeros(()))
-    parts = SimpleNamespace(
-        joint_type=torch.tensor([1]), axis=torch.tensor([[0.0, 0.0, 1.0]]),
-        pivot=torch.tensor([[0.2, -0.3, 0.0]]), limits=torch.tensor([[0.0, 1.5]]),
-    )  # fmt: skip
-    batch = SimpleNamespace(parts=(parts,))
-    matches = [(torch.tensor([1]), torch.tensor([0]))]
-    wrong_axis, wrong_pivot, wrong_limits = [1.0, 0.0, 0.0], [0.0, 0.0, 0.4], [0.5, 0.1]
-
-    def out(slot):
-        axis, pivot, limits = (
-            torch.tensor([x] * 4).repeat(1, 2, 1, 1)
-            for x in (wrong_axis, wrong_pivot, wrong_limits)
-        )
-        axis[0, 1, slot], pivot[0, 1, slot] = (
-            torch.tensor([0.0, 0.0, 1.0]),
-            torch.tensor([0.2, -0.3, 0.0]),
-        )
-        limits[0, 1, slot] = torch.tensor([0.75, 0.75])
-        logits = torch.tensor([0.0, 9.0, 0.0, 0.0]).repeat(1, 2, 1)
-        return SimpleNamespace(
-            local_type_logits=logits, local_axis=axis, local_pivot=pivot, local_limits=limits
-        )
-
-    right = criterion.loss_local(out(1), batch, matches)
-    assert set(right) == {"local_type", "local_axis", "local_origin", "local_limits"}
-    assert all(float(v) < 1e-3 for v in right.values())
-    other = criterion.loss_local(out(2), batch, matches)
-    for name in ("local_axis", "local_origin", "local_limits"):
-        assert float(other[name]) > 0.1, name
-    with pytest.raises(ValueError, match="no local motion head"):
-        criterion.loss_local(SimpleNamespace(local_type_logits=None), batch, matches)
-
-
-def test_masked_attention_supervises_every_blocks_masks():
-    """With masked attention, the masks of the intermediate queries are matched
-    as the final ones and their mean is added to the final masks' terms."""
-    from types import SimpleNamespace
-
-    from objectrec.train.criterion import SetCriterion
-
-    criterion = SetCriterion(TrainConfig(), torch.zeros(()))
-    g = torch.Generator().manual_seed(0)
-    y = torch.rand(2, 64, generator=g) > 0.5
-    batch = SimpleNamespace(parts=(SimpleNamespace(masks=y),))
-    matches = [(torch.tensor([2, 0]), torch.tensor([0, 1]))]
-    final, early = torch.randn(1, 3, 64, generator=g), torch.randn(1, 3, 64, generator=g)
-
-    def terms(*aux):
-        out = SimpleNamespace(masks=final, aux_masks=aux, confidence=torch.zeros(1, 3))
-        return criterion.loss_masks(out, batch, matches)
-
-    alone, same, two = terms(), terms(final, final), terms(early, final)
-    for name in ("mask_focal", "mask_dice"):
-        torch.testing.assert_close(same[name], 2 * alone[name])
-        early_alone = terms(early)[name] - alone[name]  # the early masks' own term
-        torch.testing.assert_close(two[name], alone[name] + (early_alone + alone[name]) / 2)
-        assert abs(float(early_alone - alone[name])) > 1e-3
-    torch.testing.assert_close(same["score"], alone["score"])
 
 
 # --- training ------------------------------------------------------------------------
@@ -523,6 +314,7 @@ def test_cli(shards, tmp_path):
     assert (out / "final" / "model.safetensors").exists()
     assert len(_losses(out)) == 4
     assert main(["--data", str(shards), "--out", str(out), "--steps", "1,2"]) == 2
+    assert main(["--data", str(shards), "--out", str(out), "--steps", "1,1,1,1,1"]) == 2
 
 
 def test_cli_warm_start_adds_the_local_branch_and_the_position_term(shards, tmp_path):
@@ -591,117 +383,4 @@ def test_cli_warm_start_deepens_the_decoder(shards, tmp_path):
     finer = tmp_path / "finer"
     assert main([*args, *init, "--triplane", "12", "--out", str(finer)]) == 0
     assert load_checkpoint(finer / "final").cfg.triplane == 12
-    masked = tmp_path / "masked"
-    assert main([*args, *init, "--masked-attention", "--out", str(masked)]) == 0
-    assert load_checkpoint(masked / "final").cfg.masked_attention
-    again = ["--init", str(masked / "final"), "--out", str(tmp_path / "again")]
-    assert main([*args, *again]) == 0  # kept without the flag: it is the init's
-    assert load_checkpoint(tmp_path / "again" / "final").cfg.masked_attention
-    assert not load_checkpoint(finer / "final").cfg.masked_attention
     assert main([*args, *init, "--decoder-layers", "1", "--out", str(tmp_path / "x")]) == 2
-
-
-def test_stage_five_trains_the_local_motion_head_alone(shards, tmp_path):
-    """--local-motion adds the head to a warm start; stage V changes its weights
-    and no other, and its loss terms are finite, with several noisy draws per
-    step too. A network without the head skips stage V; five --steps need
-    four or five numbers."""
-    from safetensors.torch import load_file
-
-    from objectrec.model import load_checkpoint
-    from objectrec.model.checkpoint import read_config
-
-    args = ["--data", str(shards), "--batch-size", "2", "--points", "256"]
-    tiny = ["--queries", "4", "--d2", "32", "--triplane", "8", "--decoder-layers", "1"]
-    first = tmp_path / "first"
-    assert main([*args, *tiny, "--steps", "0,0,1,0,3", "--out", str(first)]) == 0
-    assert load_checkpoint(first / "final").cfg.local_motion == 0
-    rows = (first / "log.csv").read_text().splitlines()
-    assert not any(",V," in row for row in rows)  # no head: stage V runs no step
-    local = tmp_path / "local"
-    init = ["--init", str(first / "final"), "--local-motion", "16"]
-    assert main([*args, *init, "--steps", "0,0,0,0,3", "--out", str(local)]) == 0
-    before = load_file(str(first / "final" / "model.safetensors"))
-    after = load_file(str(local / "final" / "model.safetensors"))
-    assert set(after) - set(before) and all(
-        k.startswith("local_motion.") for k in set(after) - set(before)
-    )
-    for name, value in before.items():
-        torch.testing.assert_close(after[name], value, msg=name)
-    untrained = tmp_path / "untrained"  # same seed, no step of stage V
-    assert main([*args, *init, "--steps", "0,0,0,0,0", "--out", str(untrained)]) == 0
-    fresh = load_file(str(untrained / "final" / "model.safetensors"))
-    assert any(not torch.equal(fresh[k], after[k]) for k in set(after) - set(before))
-    net = load_checkpoint(local / "final")
-    assert net.cfg.local_motion == 16
-    header, *rows = (local / "log.csv").read_text().splitlines()
-    for term in ("local_type", "local_axis", "local_origin", "local_limits"):
-        column = header.split(",").index(term)
-        assert rows and all(math.isfinite(float(r.split(",")[column])) for r in rows), term
-    again = tmp_path / "again"  # kept without the flag: it is the init's
-    assert (
-        main([*args, "--init", str(local / "final"), "--steps", "0,0,1,0", "--out", str(again)])
-        == 0
-    )
-    assert load_checkpoint(again / "final").cfg.local_motion == 16
-    noisy = tmp_path / "noisy"  # several draws on noisy masks: still only the head learns
-    draws = ["--local-draws", "3", "--local-mask-noise", "2"]
-    assert main([*args, "--init", str(local / "final"), *draws,
-                 "--steps", "0,0,0,0,2", "--out", str(noisy)]) == 0  # fmt: skip
-    trained = load_file(str(noisy / "final" / "model.safetensors"))
-    for name, value in after.items():
-        if not name.startswith("local_motion."):
-            torch.testing.assert_close(trained[name], value, msg=name)
-    assert any(not torch.equal(trained[k], after[k]) for k in after if k.startswith("local_"))
-    saved = read_config(noisy / "final")["train"]
-    assert saved["local_draws"] == 3 and saved["local_mask_noise"] == 2.0
-    assert main([*args, "--steps", "0,0,1", "--out", str(tmp_path / "bad")]) == 2
-    assert (
-        main([*args, "--local-motion", "7", "--steps", "0,0,1,0", "--out", str(tmp_path / "odd")])
-        == 2
-    )
-
-
-def test_a_head_only_step_runs_the_network_once_and_the_head_per_draw(shards):
-    """With local_draws = 3 the frozen network runs once, without the head, and
-    the head reads three noisy copies of its masks (none the clean one); only
-    the head gets a gradient; the terms are the local ones, finite."""
-    from torch.utils.data import DataLoader
-
-    from objectrec.data.dataset import ShardDataset
-    from objectrec.model.network import build_model
-    from objectrec.train import SetCriterion, TrainingSet, collate_parts
-    from objectrec.train.config import LOCAL_TERMS
-    from objectrec.train.loop import _local_head_loss
-
-    model_cfg = dataclasses.replace(TINY, local_motion=16)
-    cfg = TrainConfig(data=(str(shards),), points=256, local_draws=3, local_mask_noise=2.0)
-    torch.manual_seed(0)
-    model = build_model(model_cfg).train()
-    data = TrainingSet(
-        ShardDataset([str(shards)], classes=model_cfg.part_classes), 256, False,
-        model_cfg.categories,
-    )  # fmt: skip
-    batch = next(iter(DataLoader(data, batch_size=2, collate_fn=collate_parts)))
-    encoded, read, masks = [], [], []
-    model.encoder.register_forward_hook(lambda m, i, o: encoded.append(1))
-    model.regressor.register_forward_hook(lambda m, i, o: masks.append(o["masks"].detach()))
-    model.local_motion.register_forward_hook(lambda m, i, o: read.append(i[2].detach()))
-    criterion = SetCriterion(cfg, model.reasoner.log_temperature)
-    loss, terms = _local_head_loss(
-        model, batch, criterion, LOCAL_TERMS, cfg, torch.Generator().manual_seed(0)
-    )
-    assert len(encoded) == 1 and len(masks) == 1
-    clean, noisy = masks[0], read  # one read per draw, none in the network's forward
-    assert len(noisy) == 3
-    assert all(not torch.equal(m, clean) for m in noisy)
-    assert not torch.equal(noisy[0], noisy[1])
-    assert set(terms) == set(LOCAL_TERMS) and all(math.isfinite(float(v)) for v in terms.values())
-    loss.backward()
-    for name, p in model.named_parameters():
-        if name.startswith("local_motion."):
-            continue
-        assert p.grad is None, name
-    assert any(
-        p.grad is not None and p.grad.abs().sum() > 0 for p in model.local_motion.parameters()
-    )
