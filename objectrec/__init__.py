@@ -1,24 +1,24 @@
 """objectrec: per-object articulated reconstruction (network, data, evaluation).
 
-``objectrec.Reconstructor`` is the trained network (loads the shipped
-checkpoint by default)::
+:class:`Reconstructor` is what a reconstructor is (a ``name`` and a
+``reconstruct(mesh, *, category=None)`` method); :class:`MonoArtReconstructor`
+is the trained network (loads the shipped checkpoint by default)::
 
-    from objectrec import Reconstructor
-    obj = Reconstructor().reconstruct(mesh)
+    from objectrec import MonoArtReconstructor
+    obj = MonoArtReconstructor().reconstruct(mesh)
 
-Anything with a ``name`` and a ``reconstruct(mesh, *, category=None)`` method
-satisfies :class:`ReconstructorProtocol` (``objectrec.protocol.Reconstructor``).
-torch is imported only when ``Reconstructor`` is first used.
+Reconstructors by name, with a device and options, come from
+:func:`objectrec.registry.create`. torch is imported only when
+``MonoArtReconstructor`` is first used.
 """
 
-from .protocol import ReconstructionError
-from .protocol import Reconstructor as ReconstructorProtocol
+from .protocol import ReconstructionError, Reconstructor
 
-__all__ = ["ReconstructionError", "Reconstructor", "ReconstructorProtocol"]
+__all__ = ["MonoArtReconstructor", "ReconstructionError", "Reconstructor"]
 
 
 def __getattr__(name: str):
-    if name == "Reconstructor":
+    if name == "MonoArtReconstructor":
         from .model.reconstructor import MonoArtReconstructor
 
         return MonoArtReconstructor

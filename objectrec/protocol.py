@@ -1,14 +1,61 @@
-"""What a per-object reconstructor is: a mesh in, an articulated object out."""
+"""What a per-object reconstructor is: a mesh in, an articulated object out.
+
+A reconstructor may describe its result in the returned object's
+``metadata`` with these keys (:class:`ResultMetadata`; every key optional):
+
+- ``"confidence"`` (:data:`CONFIDENCE_KEY`): ``{link name: float in [0, 1]}``,
+  how sure it is of each part (``scenekit`` writes it to ``report.json``).
+- ``"point_labels"`` (:data:`POINT_LABELS_KEY`): :class:`PointLabels`, the
+  points it labelled and the link each belongs to (the evaluator scores
+  part masks on them instead of re-labelling the link meshes).
+- ``"predicted_category"`` (:data:`PREDICTED_CATEGORY_KEY`): the category it
+  recognised, whatever category it was told.
+"""
 
 from __future__ import annotations
 
-from typing import Protocol, runtime_checkable
+from typing import Protocol, TypedDict, runtime_checkable
 
+import numpy as np
 import trimesh
 
 from assetio import ArticulatedObject
 
-__all__ = ["ReconstructionError", "Reconstructor"]
+__all__ = [
+    "CONFIDENCE_KEY",
+    "POINT_LABELS_KEY",
+    "PREDICTED_CATEGORY_KEY",
+    "PointLabels",
+    "ReconstructionError",
+    "Reconstructor",
+    "ResultMetadata",
+]
+
+CONFIDENCE_KEY = "confidence"
+"""``metadata[CONFIDENCE_KEY]``: ``{link name: confidence in [0, 1]}``."""
+
+POINT_LABELS_KEY = "point_labels"
+"""``metadata[POINT_LABELS_KEY]``: a :class:`PointLabels`."""
+
+PREDICTED_CATEGORY_KEY = "predicted_category"
+"""``metadata[PREDICTED_CATEGORY_KEY]``: the category name the reconstructor recognised."""
+
+
+class PointLabels(TypedDict):
+    """Labelled surface points of a result, in the input mesh's frame."""
+
+    points: np.ndarray
+    """(M, 3) float: points on the input mesh."""
+    labels: np.ndarray
+    """(M,) int: for each point, its link's index in ``ArticulatedObject.links``."""
+
+
+class ResultMetadata(TypedDict, total=False):
+    """The keys of a result's ``metadata`` that the pipeline and the evaluator read."""
+
+    confidence: dict[str, float]
+    point_labels: PointLabels
+    predicted_category: str
 
 
 class ReconstructionError(Exception):
@@ -21,8 +68,9 @@ class Reconstructor(Protocol):
 
     ``reconstruct`` receives the mesh in the object's own frame and returns an
     :class:`~assetio.ArticulatedObject` in that same frame (link meshes that
-    together cover the input's faces). It raises :class:`ReconstructionError`
-    for a mesh it cannot handle.
+    together cover the input's faces), optionally described by the keys of
+    :class:`ResultMetadata` in its ``metadata``. It raises
+    :class:`ReconstructionError` for a mesh it cannot handle.
     """
 
     name: str

@@ -11,13 +11,13 @@ objects under ``--out/worst/`` (see docs/eval.md).
 from __future__ import annotations
 
 import argparse
-import json
 import logging
 import sys
 import time
 from pathlib import Path
 
-from . import registry
+from objectrec import registry
+
 from .datasets import DatasetError, open_dataset
 from .metrics import EvalConfig
 from .report import write_report
@@ -89,19 +89,6 @@ def _parser() -> argparse.ArgumentParser:
     return p
 
 
-def _options(pairs: list[str]) -> dict:
-    options = {}
-    for pair in pairs:
-        key, sep, value = pair.partition("=")
-        if not sep or not key.isidentifier():
-            raise ValueError(f"--option {pair!r}: expected KEY=VALUE, KEY a Python identifier")
-        try:
-            options[key] = json.loads(value)
-        except ValueError:
-            options[key] = value
-    return options
-
-
 def _held_out_variants():
     """The procedural catalogue's held-out variants (None without the data package)."""
     try:
@@ -118,9 +105,9 @@ def main(argv: list[str]) -> int:
         format="%(levelname)s %(name)s: %(message)s",
     )
     try:
-        options = _options(args.option)
+        options = registry.parse_options(args.option)
         reconstructor = registry.create(args.reconstructor, **options)
-    except (ValueError, registry.UnknownReconstructor) as e:
+    except ValueError as e:  # registry.RegistryError included
         sys.stderr.write(f"objectrec eval: {e}\n")
         return 2
     if args.worst < 0:

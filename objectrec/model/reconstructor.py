@@ -34,7 +34,14 @@ from scipy.special import expit
 
 from assetio import ArticulatedObject, Joint, JointType, Link
 from objectrec import sampling
-from objectrec.protocol import ReconstructionError
+from objectrec.protocol import (
+    CONFIDENCE_KEY,
+    POINT_LABELS_KEY,
+    PREDICTED_CATEGORY_KEY,
+    ReconstructionError,
+    ResultMetadata,
+)
+from objectrec.registry import UnknownOption
 
 from .checkpoint import DEFAULT_CHECKPOINT, CheckpointError, load_checkpoint, read_config
 from .network import MonoArtNet
@@ -42,14 +49,9 @@ from .tree import build_tree
 
 __all__ = [
     "RECORDED_OPTIONS", "MirrorConfig", "MonoArtReconstructor", "Prediction",
-    "ReconstructorConfig", "checkpoint_confidence", "checkpoint_mirror", "split_components",
+    "ReconstructorConfig", "checkpoint_confidence", "checkpoint_mirror", "recorded_options",
+    "split_components",
 ]  # fmt: skip
-
-RECORDED_OPTIONS: tuple[str, ...] = ("confidence", "mirror")
-"""The options a checkpoint's ``config.json`` records for its reconstructor
-(its ``reconstructor`` section; the rest of that section is notes). A warm
-start (``objectrec train --init``) copies them, since they belong to the
-network it continues."""
 
 log = logging.getLogger(__name__)
 
@@ -58,9 +60,6 @@ PAPER_CONFIDENCE = 0.5
 
 CHECKPOINT_ENV = "OBJECTREC_CHECKPOINT"
 """Environment variable naming the checkpoint folder a default-built reconstructor loads."""
-
-POINT_LABELS_KEY = "point_labels"
-"""Metadata key the evaluator reads per-point labels from (``objectrec.eval.matching``)."""
 
 
 @dataclass(frozen=True)
@@ -382,17 +381,16 @@ def _tree(pred: Prediction, kept: np.ndarray) -> np.ndarray:
 
 
 def select_parts(
-    pred: Prediction, cfg: ReconstructorConfig
+    pred: Prediction, threshold: float, min_points: int
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(kept query ids (K,), parent (K,) into them, point labels (M,) into them).
 
-    Queries with confidence >= ``cfg.confidence`` (None: the paper's 0.5) are
-    kept; each point goes to the kept query with the largest mask logit if
-    that logit is positive, else to the base (the tree's root). Parts with
-    fewer than ``min_points`` points give them back and the tree is rebuilt.
-    With no kept query the base is the most confident one.
+    Queries with confidence >= ``threshold`` are kept; each point goes to the
+    kept query with the largest mask logit if that logit is positive, else to
+    the base (the tree's root). Parts with fewer than ``min_points`` points
+    give them back and the tree is rebuilt. With no kept query the base is
+    the most confident one.
     """
-    threshold = PAPER_CONFIDENCE if cfg.confidence is None else cfg.confidence
     kept = np.flatnonzero(pred.confidence >= threshold)
     if len(kept) == 0:
         kept = np.array([int(np.argmax(pred.confidence))])
@@ -403,7 +401,7 @@ def select_parts(
         labels = logits.argmax(0)
         labels[logits.max(0) <= 0] = root
         counts = np.bincount(labels, minlength=len(kept))
-        small = [k for k in range(len(kept)) if k != root and counts[k] < cfg.min_points]
+        small = [k for k in range(len(kept)) if k != root and counts[k] < min_points]
         if not small:
             return kept, parent, labels
         kept = np.delete(kept, small)
@@ -592,9 +590,9 @@ def assemble(
             limits = (min(float(lo), 0.0), max(float(hi), 0.0))
         axis = pred.axis[q] if np.linalg.norm(pred.axis[q]) > 1e-6 else np.array([0.0, 0.0, 1.0])
         joints.append(Joint(f"joint_{k}", types[k], names[j], names[k], T, axis, limits))
-    metadata = {
-        "confidence": {names[k]: float(pred.confidence[q]) for k, q in enumerate(kept)},
-        "predicted_category": pred.category,
+    metadata: ResultMetadata = {
+        CONFIDENCE_KEY: {names[k]: float(pred.confidence[q]) for k, q in enumerate(kept)},
+        PREDICTED_CATEGORY_KEY: pred.category,
         POINT_LABELS_KEY: {"points": points, "labels": point_labels},
     }
     return ArticulatedObject(
@@ -606,52 +604,76 @@ def assemble(
     )
 
 
-def checkpoint_confidence(folder: str | Path) -> float:
-    """The confidence threshold recorded in ``folder/config.json`` (the paper's 0.5 if none).
+def _is_unit(v) -> bool:
+    return not isinstance(v, bool) and isinstance(v, (int, float)) and 0 <= v <= 1
 
-    The confidence head is trained towards the IoU of its query's mask
-    (quality focal loss), not towards the probability that the query is a
-    part, so the threshold that keeps the right parts belongs to the network
-    and is chosen on held-out data when it is trained.
-    """
-    value = _recorded(
-        folder, "confidence", PAPER_CONFIDENCE, "in [0, 1]",
-        lambda v: not isinstance(v, bool) and isinstance(v, (int, float)) and 0 <= v <= 1,
-    )  # fmt: skip
-    return float(value)
+
+_RECORDED = {
+    # option: (value when the checkpoint records none, what it must be, check)
+    "confidence": (PAPER_CONFIDENCE, "in [0, 1]", _is_unit),
+    "mirror": (False, "true or false", lambda v: isinstance(v, bool)),
+}
+
+RECORDED_OPTIONS: tuple[str, ...] = tuple(_RECORDED)
+"""The options a checkpoint's ``config.json`` records for its reconstructor
+(its ``reconstructor`` section), which a
+:class:`ReconstructorConfig` leaves at None to mean "as recorded". They
+belong to the network: the confidence head is trained towards the IoU of its
+query's mask (quality focal loss), not towards the probability that the query
+is a part, so the threshold that keeps the right parts is chosen on held-out
+data when the network is trained; only a network trained on mirrored objects
+predicts the same parts for an object and its mirror image. A warm start
+(``objectrec train --init``) copies them, since they belong to the network it
+continues."""
+
+
+def recorded_options(
+    folder: str | Path, config: ReconstructorConfig | None = None
+) -> ReconstructorConfig:
+    """``config`` with each of :data:`RECORDED_OPTIONS` it leaves at None read
+    from ``folder/config.json``'s ``reconstructor`` section (if it records none:
+    the paper's confidence 0.5, mirror off). The one place these are resolved;
+    a recorded value of the wrong kind is a :class:`CheckpointError` naming the file."""
+    config = config or ReconstructorConfig()
+    missing = [key for key in RECORDED_OPTIONS if getattr(config, key) is None]
+    if not missing:
+        return config
+    section = read_config(folder).get("reconstructor", {})
+    resolved = {}
+    for key in missing:
+        default, expected, valid = _RECORDED[key]
+        value = section.get(key, default)
+        if not valid(value):
+            path = Path(folder) / "config.json"
+            raise CheckpointError(f"{path}: reconstructor.{key} must be {expected}, got {value!r}")
+        resolved[key] = value
+    return dataclasses.replace(config, **resolved)
+
+
+def checkpoint_confidence(folder: str | Path) -> float:
+    """The confidence threshold recorded with ``folder`` (:func:`recorded_options`)."""
+    return float(recorded_options(folder).confidence)
 
 
 def checkpoint_mirror(folder: str | Path) -> bool:
-    """Whether ``folder/config.json`` turns the mirror ensemble on (off if it says nothing).
-
-    Only a network trained on mirrored objects predicts the same parts for an
-    object and its mirror image, so this too belongs to the checkpoint.
-    """
-    return _recorded(folder, "mirror", False, "true or false", lambda v: isinstance(v, bool))
-
-
-def _recorded(folder: str | Path, key: str, default, expected: str, valid):
-    """``config.json``'s ``reconstructor.<key>`` (``default`` if absent); a
-    :class:`CheckpointError` naming the file if ``valid`` refuses it."""
-    value = read_config(folder).get("reconstructor", {}).get(key, default)
-    if not valid(value):
-        path = Path(folder) / "config.json"
-        raise CheckpointError(f"{path}: reconstructor.{key} must be {expected}, got {value!r}")
-    return value
+    """Whether ``folder`` records the mirror ensemble on (:func:`recorded_options`)."""
+    return recorded_options(folder).mirror
 
 
 class MonoArtReconstructor:
-    """The trained network as a :class:`~objectrec.Reconstructor`.
+    """The trained network as an :class:`objectrec.Reconstructor`.
 
     Args:
         checkpoint: a checkpoint folder (``config.json`` + ``model.safetensors``);
             default: ``$OBJECTREC_CHECKPOINT`` if set (so ``objectrec eval -r
             monoart`` can score any run), else the one shipped in
             ``objectrec/weights``.
-        config: inference settings.
-        device: torch device.
+        config: inference settings; those left at None are the checkpoint's
+            (:func:`recorded_options`), resolved here once.
+        device: torch device the network runs on.
         **settings: :class:`ReconstructorConfig` fields that override
-            ``config``'s (``objectrec eval -r monoart -O confidence=0.4``).
+            ``config``'s (``objectrec eval -r monoart -O confidence=0.4``);
+            any other name is an :class:`~objectrec.registry.UnknownOption`.
     """
 
     name = "monoart"
@@ -664,20 +686,14 @@ class MonoArtReconstructor:
         **settings,
     ) -> None:
         known = {f.name for f in dataclasses.fields(ReconstructorConfig)}
-        if unknown := sorted(set(settings) - known):
-            raise TypeError(
-                f"MonoArtReconstructor: unknown settings {unknown} (known: {sorted(known)})"
-            )
-        self.config = dataclasses.replace(config or ReconstructorConfig(), **settings)
+        if unknown := set(settings) - known:
+            raise UnknownOption(self.name, unknown, known | {"checkpoint", "config", "device"})
+        checkpoint = checkpoint or os.environ.get(CHECKPOINT_ENV) or DEFAULT_CHECKPOINT
+        config = dataclasses.replace(config or ReconstructorConfig(), **settings)
+        self.config = recorded_options(checkpoint, config)
         if self.config.threads > 0:
             torch.set_num_threads(self.config.threads)
-        checkpoint = checkpoint or os.environ.get(CHECKPOINT_ENV) or DEFAULT_CHECKPOINT
         self.model = load_checkpoint(checkpoint, device=device)
-        if self.config.confidence is None:
-            threshold = checkpoint_confidence(checkpoint)
-            self.config = dataclasses.replace(self.config, confidence=threshold)
-        if self.config.mirror is None:
-            self.config = dataclasses.replace(self.config, mirror=checkpoint_mirror(checkpoint))
 
     def reconstruct(
         self, mesh: trimesh.Trimesh, *, category: str | None = None
@@ -691,8 +707,9 @@ class MonoArtReconstructor:
         canonical = frame.forward(points)
         mirror = MirrorConfig() if cfg.mirror else None
         pred = predict(self.model, canonical, normals, cfg.amp, mirror)
+        parts = select_parts(pred, cfg.confidence, cfg.min_points)
         pred, (kept, parent, point_labels) = split_components(
-            pred, select_parts(pred, cfg), canonical, self.model.cfg.joint_types, cfg
+            pred, parts, canonical, self.model.cfg.joint_types, cfg
         )
         face_labels = label_faces(mesh, points, point_labels)
         return assemble(

@@ -514,22 +514,14 @@ def test_a_registered_reconstructor_runs_with_options(tmp_path):
 
 
 def test_bad_reconstructor_options_are_reported(tmp_path, capsys):
-    from objectrec.eval import create, register
-
-    with pytest.raises(KeyError, match="bad options"):
-        create("rigid", nonsense=1)
-
-    def no_weights():
-        raise FileNotFoundError("weights/config.json")
-
-    register("test-no-weights", no_weights)
-    with pytest.raises(KeyError, match=r"cannot be made \(FileNotFoundError: weights/config.json"):
-        create("test-no-weights")
-    register("test-not-one", object)
-    with pytest.raises(KeyError, match="has no 'name'"):
-        create("test-not-one")
-    assert main(["-r", "rigid", "-O", "nokey", "-d", "examples", "-o", str(tmp_path)]) == 2
+    """The registry's errors (tests/objectrec/test_registry.py) are exit 2, with the message."""
+    argv = ["-d", "examples", "-o", str(tmp_path)]
+    assert main(["-r", "rigid", "-O", "nokey", *argv]) == 2
     assert "expected KEY=VALUE" in capsys.readouterr().err
+    assert main(["-r", "rigid", "-O", "nonsense=1", *argv]) == 2
+    assert "reconstructor 'rigid': unknown option 'nonsense'" in capsys.readouterr().err
+    assert main(["-r", "nope", *argv]) == 2
+    assert "unknown reconstructor 'nope'" in capsys.readouterr().err
 
 
 def test_type_accuracy_over_matched_parts(cabinet_sample):

@@ -10,8 +10,9 @@ import torch
 import trimesh
 from scipy.optimize import linear_sum_assignment
 
+import objectrec
 from assetio import JointType, link_meshes
-from objectrec import ReconstructionError, Reconstructor, ReconstructorProtocol
+from objectrec import ReconstructionError, Reconstructor
 from objectrec.model import DEFAULT_CHECKPOINT, ModelConfig, build_model, is_tree, save_checkpoint
 from objectrec.model.reconstructor import (
     MIRROR,
@@ -24,6 +25,8 @@ from objectrec.model.reconstructor import (
     merge_mirrored,
     split_components,
 )
+from objectrec.protocol import CONFIDENCE_KEY, POINT_LABELS_KEY, PREDICTED_CATEGORY_KEY
+from objectrec.registry import UnknownOption
 
 TINY = ModelConfig(
     grid=16, encoder_width=8, triplane=8, triplane_width=16, d2=32, queries=6,
@@ -80,8 +83,8 @@ def _check_partition(obj, mesh):
 
 def test_is_a_reconstructor(random_net):
     r = MonoArtReconstructor(random_net)
-    assert isinstance(r, ReconstructorProtocol) and r.name == "monoart"
-    assert Reconstructor is MonoArtReconstructor
+    assert isinstance(r, Reconstructor) and r.name == "monoart"
+    assert objectrec.MonoArtReconstructor is MonoArtReconstructor
 
 
 def test_structure_in_the_input_frame(random_net, cabinet):
@@ -91,6 +94,7 @@ def test_structure_in_the_input_frame(random_net, cabinet):
     _check_partition(obj, mesh)
     assert is_tree(_parents(obj))
     names = [link.name for link in obj.links]
+    assert set(obj.metadata) == {CONFIDENCE_KEY, POINT_LABELS_KEY, PREDICTED_CATEGORY_KEY}
     conf = obj.metadata["confidence"]
     assert set(conf) == set(names) and all(0.5 <= c <= 1 for c in conf.values())
     labels = obj.metadata["point_labels"]
@@ -139,7 +143,7 @@ def test_nothing_confident_gives_one_rigid_part(random_net, cabinet):
 def test_settings_override_the_config(random_net):
     r = MonoArtReconstructor(random_net, ReconstructorConfig(points=512), confidence=0.3)
     assert r.config.points == 512 and r.config.confidence == 0.3
-    with pytest.raises(TypeError, match="unknown settings \\['thresh'\\]"):
+    with pytest.raises(UnknownOption, match="'monoart': unknown option 'thresh' \\(it takes: amp,"):
         MonoArtReconstructor(random_net, thresh=0.3)
 
 
@@ -301,7 +305,7 @@ def test_shipped_network_recovers_the_parts():
     seed = 2_000_002
     true = procedural.generate("Refrigerator", seed)
     obs = observe(true, ObservationConfig(), seed=seed)
-    obj = Reconstructor().reconstruct(obs.mesh)
+    obj = MonoArtReconstructor().reconstruct(obs.mesh)
     _check_partition(obj, obs.mesh)
     movable = [j for j in obj.joints if j.type is not JointType.FIXED]
     assert movable and movable[0].type is JointType.REVOLUTE

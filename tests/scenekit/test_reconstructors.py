@@ -1,0 +1,89 @@
+"""scenekit.get_reconstructor: the device and options reach the reconstructor, once per key."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+import torch
+
+from objectrec import registry
+from objectrec.registry import DeviceUnavailable, UnknownOption
+from scenekit import BuildOptions, build_scene
+from scenekit.reconstructors import clear_cache, get_reconstructor
+
+from .conftest import LookupReconstructor
+
+MADE: list[dict] = []
+
+
+class Recording(LookupReconstructor):
+    """The lookup double, made through the registry; records what it was made with."""
+
+    def __init__(self, device: str = "cpu", confidence: float = 0.5):
+        super().__init__(name="fake")
+        self.device, self.confidence = device, confidence
+        MADE.append({"device": device, "confidence": confidence})
+
+
+class _EntryPoint:
+    def __init__(self, factory):
+        self.load = lambda: factory
+
+
+@pytest.fixture(autouse=True)
+def fake(monkeypatch):
+    """``fake`` installed as an entry point, a fresh cache, nothing made yet."""
+    table = {**registry._entry_points(), "fake": _EntryPoint(Recording)}
+    monkeypatch.setattr(registry, "_entry_points", lambda: table)
+    clear_cache()
+    MADE.clear()
+    yield
+    clear_cache()
+
+
+@pytest.fixture
+def cuda(monkeypatch):
+    monkeypatch.setattr(torch.cuda, "is_available", lambda: True)
+    monkeypatch.setattr(torch.cuda, "device_count", lambda: 1)
+
+
+def test_the_device_and_the_options_arrive(cuda):
+    r = get_reconstructor("fake", device="cuda", options={"confidence": 0.4})
+    assert (r.device, r.confidence) == ("cuda", 0.4)
+    assert MADE == [{"device": "cuda", "confidence": 0.4}]
+
+
+def test_one_per_name_device_and_options(cuda):
+    a = get_reconstructor("fake", "cuda", {"confidence": 0.4})
+    assert get_reconstructor("fake", device="cuda", options={"confidence": 0.4}) is a
+    assert get_reconstructor("fake", "cpu", {"confidence": 0.4}) is not a
+    assert get_reconstructor("fake", "cuda", {"confidence": 0.3}) is not a
+    assert get_reconstructor("fake", "cuda") is not a
+    assert len(MADE) == 4
+
+
+def test_an_unknown_option_is_a_clear_error():
+    with pytest.raises(UnknownOption, match=r"reconstructor 'fake': unknown option 'thresh'"):
+        get_reconstructor("fake", options={"thresh": 0.4})
+
+
+def test_cuda_without_cuda_is_a_clear_error(monkeypatch):
+    monkeypatch.setattr(torch.cuda, "is_available", lambda: False)
+    for name in ("fake", "auto", "rigid"):
+        with pytest.raises(DeviceUnavailable, match=r"device 'cuda': CUDA is not available"):
+            get_reconstructor(name, device="cuda")
+    assert MADE == []
+
+
+def test_auto_without_the_network_is_rigid_on_the_cpu(monkeypatch, cuda, caplog):
+    monkeypatch.setattr(registry, "_entry_points", lambda: {})
+    assert get_reconstructor("auto", device="cuda").name == "rigid"
+    assert "the articulation network is not installed" in caplog.text
+
+
+def test_build_scene_hands_its_device_to_the_reconstructor(scene_path, tmp_path, cuda):
+    options = BuildOptions(decompose=False, reconstructor="fake", device="cuda")
+    report = build_scene(scene_path, tmp_path / "out", options=options)
+    assert report.ok and MADE == [{"device": "cuda", "confidence": 0.5}]
+    assert json.loads((tmp_path / "out" / "report.json").read_text())["ok"] is True
