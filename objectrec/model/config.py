@@ -14,8 +14,10 @@ __all__ = ["ModelConfig"]
 class ModelConfig:
     """Sizes of the CPU MonoArt network (paper values in brackets).
 
-    Points live in the canonical frame (bounding-box centre at the origin,
-    longest side 1), so every coordinate is within about ±0.5.
+    The defaults are the shipped network's (``objectrec/weights/config.json``,
+    ``objectrec/configs/monoart.json``). Points live in the canonical frame
+    (bounding-box centre at the origin, longest side 1), so every coordinate is
+    within about ±0.5.
     """
 
     grid: int = 32
@@ -32,14 +34,14 @@ class ModelConfig:
     triplane_width: int = 32
     """Token width inside the Part Contrast Transformer (tokens are lifted
     from d1 + 1 channels: the projected features and the point density)."""
-    local_k: int = 0
+    local_k: int = 16
     """k nearest neighbours of the local point branch (EdgeConv over the
     surface points, added to H) that sees detail finer than a tri-plane cell
     or a latent voxel: knobs, buttons, the gaps between drawer fronts. 0: off
     (the paper has no such branch)."""
     local_width: int = 32
     """Channels of the local point branch."""
-    position_bands: int = 0
+    position_bands: int = 8
     """Octaves of the Fourier encoding of each point's position added to H
     (sin and cos of 2^k π x, k < position_bands, per coordinate; projected,
     zero-initialised): sharp positional detail, so that a mask can end at a
@@ -56,7 +58,7 @@ class ModelConfig:
     """Width of the point embeddings H and of the content queries [448]."""
     queries: int = 24
     """N_q, dual queries: the most parts an object can have [100]."""
-    decoder_layers: int = 3
+    decoder_layers: int = 6
     """L, refinement blocks of the Dual-Query Motion Decoder [6]."""
     ffn: int = 256
     """Hidden width of the feed-forward layers."""
@@ -68,9 +70,9 @@ class ModelConfig:
     """Object categories of the auxiliary category head."""
     joint_types: tuple[str, ...] = ("fixed", "revolute", "prismatic", "continuous")
     """Joint types of the type head, in :data:`objectrec.data.targets.JOINT_TYPES` order."""
-    points: int = 4096
+    points: int = 8192
     """M, surface points the reconstructor samples per object [100k]."""
-    crease_share: float = 0.0
+    crease_share: float = 0.5
     """Share of the M points the reconstructor draws at creases rather than by
     area (:func:`objectrec.sampling.sample_surface`): the share the training
     data were sampled with (their ``ObservationConfig.crease_share``), which

@@ -4,6 +4,7 @@ from .config import LOSS_TERMS, StageConfig, TrainConfig, default_stages
 from .criterion import SetCriterion
 from .loop import StepInfo, learning_rate, train
 from .matcher import HungarianMatcher, mask_cost
+from .recipe import Recipe, RecipeError, load_recipe
 from .targets import Batch, PartTargets, TrainingSet, collate_parts, rigid_parts
 
 __all__ = [
@@ -11,6 +12,8 @@ __all__ = [
     "Batch",
     "HungarianMatcher",
     "PartTargets",
+    "Recipe",
+    "RecipeError",
     "SetCriterion",
     "StageConfig",
     "StepInfo",
@@ -19,6 +22,7 @@ __all__ = [
     "collate_parts",
     "default_stages",
     "learning_rate",
+    "load_recipe",
     "mask_cost",
     "rigid_parts",
     "train",

@@ -1,17 +1,18 @@
 """``objectrec train``: train the articulation network on shard directories.
 
-    objectrec train --data .scratch/data/train --out runs/monoart \\
+    objectrec train --data .scratch/data/train --out runs/monoart [--recipe monoart] \\
         [--steps 150,50,1000,100] [--lr 5e-4] [--batch-size 4] [--points 2048] \\
-        [--queries 24] [--decoder-layers 3] [--triplane 24] [--d2 128] \\
-        [--match-score 1.0] [--local-k 16] \\
-        [--position-bands 8] [--init CHECKPOINT] [--device cpu|cuda] [--threads N] [--amp] \\
-        [--resume] [-v]
+        [--queries 24] [--decoder-layers 6] [--triplane 24] [--d2 128] [--local-k 16] \\
+        [--position-bands 8] [--match-score 1.0] [--init CHECKPOINT] [--device cpu|cuda] \\
+        [--threads N] [--amp] [--resume] [-v]
 
-Runs the four stages in order (``--steps`` gives each stage's step count),
-shows a progress bar with the ETA, writes ``OUT/log.csv``, checkpoints to
-``OUT/last/`` (``--resume`` continues from it) and the trained network to
-``OUT/final/``. Exit code 0 on success, 1 on a
-training error, 2 on bad arguments.
+Starts from a recipe (``--recipe NAME``: ``objectrec/configs/NAME.json`` or a
+JSON path; :mod:`objectrec.train.recipe`), or without one from the defaults
+(the shipped architecture, the paper's four stages); every option given
+overrides it. Runs the stages in order, shows a progress bar with the ETA,
+writes ``OUT/log.csv``, checkpoints to ``OUT/last/`` (``--resume`` continues
+from it) and the trained network to ``OUT/final/``. Exit code 0 on success, 1
+on a training error, 2 on bad arguments.
 """
 
 from __future__ import annotations
@@ -23,80 +24,124 @@ from dataclasses import replace
 
 from objectrec.model.config import ModelConfig
 
-from .config import TrainConfig, default_stages
+from .config import TrainConfig
+from .recipe import load_recipe
+
+_MODEL_OPTIONS = ("queries", "d2", "decoder_layers", "triplane", "local_k", "position_bands")
+_TRAIN_OPTIONS = (
+    "batch_size", "points", "match_score", "checkpoint_every", "device", "threads", "amp", "seed",
+)  # fmt: skip
 
 
 def _parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
-        prog="objectrec train", description="train the articulation network"
-    )
+        prog="objectrec train", description="train the articulation network",
+        epilog="Options left out take the recipe's values (without --recipe: ModelConfig's and "
+        "TrainConfig's defaults; with --init and no --recipe, the network is --init's).",
+    )  # fmt: skip
     p.add_argument("--data", nargs="+", required=True, help="shard directories")
     p.add_argument("--out", required=True, help="run folder")
     p.add_argument(
-        "--steps", default="150,50,1000,100",
-        help="steps of stages I,II,III,IV",
+        "--recipe", metavar="NAME",
+        help="start from objectrec/configs/NAME.json (monoart: the shipped network) or a JSON file",
     )  # fmt: skip
-    p.add_argument("--lr", type=float, default=5e-4, help="base learning rate of every stage")
-    p.add_argument("--batch-size", type=int, default=4)
-    p.add_argument("--points", type=int, default=2048, help="points per object per step")
-    p.add_argument("--queries", type=int, default=ModelConfig.queries)
+    p.add_argument("--steps", help="steps of stages I,II,III,IV (default 150,50,1000,100)")
+    p.add_argument("--lr", type=float, help="base learning rate of every stage (default 5e-4)")
+    p.add_argument("--batch-size", type=int, help=f"default {TrainConfig.batch_size}")
     p.add_argument(
-        "--decoder-layers", type=int, default=None,
-        help=f"refinement blocks L (default: {ModelConfig.decoder_layers}, or --init's; more than "
-        "--init's deepens its decoder, the new blocks starting as the identity)",
-    )  # fmt: skip
+        "--points", type=int, help=f"points per object per step (default {TrainConfig.points})"
+    )
+    p.add_argument("--queries", type=int, help=f"N_q (default {ModelConfig.queries})")
     p.add_argument(
-        "--triplane", type=int, default=None,
-        help=f"tri-plane resolution N_t (default: {ModelConfig.triplane}, or --init's; another "
-        "than --init's resamples its learned cell embedding)",
-    )  # fmt: skip
-    p.add_argument("--d2", type=int, default=ModelConfig.d2)
-    p.add_argument(
-        "--match-score", type=float, default=1.0,
-        help="weight of the confidence reward in matching (0: the paper's mask-only cost)",
-    )  # fmt: skip
-    p.add_argument("--checkpoint-every", type=int, default=200)
-    p.add_argument("--device", default="cpu")
-    p.add_argument("--threads", type=int, default=0, help="torch CPU threads (0: default)")
-    p.add_argument("--amp", action="store_true", help="bf16 autocast")
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument(
-        "--local-k", type=int, default=None,
-        help="k of the local point branch (0: off; default: ModelConfig's, or --init's)",
+        "--decoder-layers", type=int,
+        help=f"refinement blocks L (default {ModelConfig.decoder_layers}); more than --init's "
+        "deepens its decoder, the new blocks starting as the identity",
     )  # fmt: skip
     p.add_argument(
-        "--position-bands", type=int, default=None,
-        help="octaves of the Fourier position term of H (0: off; default: ModelConfig's, or "
-        "--init's)",
+        "--triplane", type=int,
+        help=f"tri-plane resolution N_t (default {ModelConfig.triplane}); another than "
+        "--init's resamples its learned cell embedding",
     )  # fmt: skip
+    p.add_argument("--d2", type=int, help=f"width of H and the queries (default {ModelConfig.d2})")
+    p.add_argument(
+        "--local-k", type=int,
+        help=f"k of the local point branch (0: off; default {ModelConfig.local_k})",
+    )  # fmt: skip
+    p.add_argument(
+        "--position-bands", type=int,
+        help=f"octaves of the Fourier position term of H (0: off; default "
+        f"{ModelConfig.position_bands})",
+    )  # fmt: skip
+    p.add_argument(
+        "--match-score", type=float,
+        help="weight of the confidence reward in matching (0: the paper's mask-only cost; "
+        f"default {TrainConfig.match_score})",
+    )  # fmt: skip
+    p.add_argument("--checkpoint-every", type=int, help="steps between checkpoints")
+    p.add_argument("--device", help="cpu or cuda")
+    p.add_argument("--threads", type=int, help="torch CPU threads (0: torch's default)")
+    p.add_argument("--amp", action=argparse.BooleanOptionalAction, help="bf16 autocast")
+    p.add_argument("--seed", type=int)
     p.add_argument(
         "--init", metavar="CHECKPOINT",
-        help="warm start: the network is the checkpoint's (plus --local-k, --position-bands, "
-        "--decoder-layers, --triplane), its weights loaded",
+        help="warm start: its weights are loaded into the network (parameters it lacks keep "
+        "their initialisation); the motion ramp is off",
     )  # fmt: skip
     p.add_argument("--resume", action="store_true", help="continue from OUT/last")
     p.add_argument("-v", "--verbose", action="store_true")
     return p
 
 
-def _stages(args: argparse.Namespace):
-    try:
-        steps = [int(x) for x in args.steps.split(",")]
-    except ValueError:
-        steps = []
-    if len(steps) != 4:
-        raise ValueError(f"--steps: expected four comma-separated integers, got {args.steps!r}")
-    stages = []
-    for stage, n in zip(default_stages(lr=args.lr), steps, strict=True):
-        ratio = n / max(stage.steps, 1)
-        stages.append(
+def _stages(base: TrainConfig, args: argparse.Namespace):
+    """``base``'s stages with ``--steps`` and ``--lr`` applied (warm-up and
+    motion ramp scaled with the steps; no ramp for a warm start)."""
+    stages = base.stages
+    if args.steps is not None:
+        try:
+            steps = [int(x) for x in args.steps.split(",")]
+        except ValueError:
+            steps = []
+        if len(steps) != len(stages):
+            raise ValueError(
+                f"--steps: expected {len(stages)} comma-separated integers, got {args.steps!r}"
+            )
+        stages = tuple(
             replace(
                 stage, steps=n, warmup=min(stage.warmup, n // 5),
-                # a warm start has learnt motion already: no ramp
-                motion_ramp=0 if args.init else round(stage.motion_ramp * ratio),
+                motion_ramp=round(stage.motion_ramp * n / max(stage.steps, 1)),
             )
+            for stage, n in zip(stages, steps, strict=True)
         )  # fmt: skip
-    return tuple(stages)
+    if args.lr is not None:
+        stages = tuple(replace(stage, lr=args.lr) for stage in stages)
+    if args.init:  # a warm start has learnt motion already: no ramp
+        stages = tuple(replace(stage, motion_ramp=0) for stage in stages)
+    return stages
+
+
+def _configs(args: argparse.Namespace) -> tuple[TrainConfig, ModelConfig]:
+    """The run's configs: the recipe's (or the defaults, or --init's network),
+    with every option given on the command line applied."""
+    from objectrec.model.checkpoint import read_config
+
+    init_cfg = ModelConfig.from_dict(read_config(args.init)["model"]) if args.init else None
+    if args.recipe:
+        recipe = load_recipe(args.recipe)
+        train_cfg, model_cfg = recipe.train, recipe.model
+    else:
+        train_cfg, model_cfg = TrainConfig(), init_cfg or ModelConfig()
+    given = {k: getattr(args, k) for k in _TRAIN_OPTIONS if getattr(args, k) is not None}
+    train_cfg = replace(
+        train_cfg, data=tuple(args.data), out=args.out, stages=_stages(train_cfg, args), **given
+    )
+    given = {k: getattr(args, k) for k in _MODEL_OPTIONS if getattr(args, k) is not None}
+    model_cfg = replace(model_cfg, **given)
+    if init_cfg is not None and model_cfg.decoder_layers < init_cfg.decoder_layers:
+        raise ValueError(
+            f"--decoder-layers {model_cfg.decoder_layers}: fewer than the "
+            f"{init_cfg.decoder_layers} of --init {args.init} (a decoder only deepens)"
+        )
+    return train_cfg, model_cfg
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -104,31 +149,10 @@ def main(argv: list[str] | None = None) -> int:
     logging.basicConfig(
         level=logging.INFO if args.verbose else logging.WARNING, format="%(message)s"
     )
-    from objectrec.model.checkpoint import CheckpointError, read_config
+    from objectrec.model.checkpoint import CheckpointError
 
     try:
-        cfg = TrainConfig(
-            data=tuple(args.data), out=args.out, stages=_stages(args), batch_size=args.batch_size,
-            points=args.points, checkpoint_every=args.checkpoint_every, device=args.device,
-            amp=args.amp, threads=args.threads, seed=args.seed, match_score=args.match_score,
-        )  # fmt: skip
-        if args.init:
-            model_cfg = ModelConfig.from_dict(read_config(args.init)["model"])
-            if args.decoder_layers is not None and args.decoder_layers < model_cfg.decoder_layers:
-                raise ValueError(
-                    f"--decoder-layers {args.decoder_layers}: fewer than the "
-                    f"{model_cfg.decoder_layers} of --init {args.init} (a decoder only deepens)"
-                )
-        else:
-            model_cfg = ModelConfig(queries=args.queries, d2=args.d2)
-        if args.triplane is not None:
-            model_cfg = replace(model_cfg, triplane=args.triplane)
-        if args.decoder_layers is not None:
-            model_cfg = replace(model_cfg, decoder_layers=args.decoder_layers)
-        if args.local_k is not None:
-            model_cfg = replace(model_cfg, local_k=args.local_k)
-        if args.position_bands is not None:
-            model_cfg = replace(model_cfg, position_bands=args.position_bands)
+        cfg, model_cfg = _configs(args)
     except (ValueError, KeyError, OSError, CheckpointError) as e:
         sys.stderr.write(f"objectrec train: {e}\n")
         return 2

@@ -24,7 +24,7 @@ from objectrec.model.reasoner import LocalGeometry, fourier_features, project_tr
 
 TINY = ModelConfig(
     grid=16, encoder_width=8, triplane=8, triplane_width=16, d2=32, queries=6,
-    decoder_layers=2, ffn=64, heads=4, contrast_heads=2,
+    decoder_layers=2, ffn=64, heads=4, contrast_heads=2, local_k=0, position_bands=0,
 )  # fmt: skip
 
 

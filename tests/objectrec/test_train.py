@@ -25,8 +25,11 @@ from objectrec.train.targets import PartTargets, flip_x
 
 TINY = ModelConfig(
     grid=16, encoder_width=8, triplane=8, triplane_width=16, d2=32, queries=6,
-    decoder_layers=1, ffn=64,
+    decoder_layers=1, ffn=64, local_k=0, position_bands=0,
 )  # fmt: skip
+TINY_ARGS = ["--queries", "4", "--d2", "32", "--triplane", "8", "--local-k", "0",
+             "--position-bands", "0"]  # fmt: skip
+"""The command-line options of a network as small as :data:`TINY` (with ``--decoder-layers``)."""
 
 STAGE3 = (
     "triplet",
@@ -308,8 +311,8 @@ def test_stages_freeze_and_resume(shards, tmp_path):
 def test_cli(shards, tmp_path):
     out = tmp_path / "cli"
     code = main(["--data", str(shards), "--out", str(out), "--steps", "1,1,1,1",
-                 "--batch-size", "2", "--points", "256", "--queries", "4", "--d2", "32",
-                 "--triplane", "8", "--decoder-layers", "1"])  # fmt: skip
+                 "--batch-size", "2", "--points", "256", *TINY_ARGS,
+                 "--decoder-layers", "1"])  # fmt: skip
     assert code == 0
     assert (out / "final" / "model.safetensors").exists()
     assert len(_losses(out)) == 4
@@ -322,7 +325,7 @@ def test_cli_warm_start_adds_the_local_branch_and_the_position_term(shards, tmp_
 
     first = tmp_path / "first"
     args = ["--data", str(shards), "--batch-size", "2", "--points", "256"]
-    tiny = ["--queries", "4", "--d2", "32", "--triplane", "8", "--decoder-layers", "1"]
+    tiny = [*TINY_ARGS, "--decoder-layers", "1"]
     assert main([*args, *tiny, "--out", str(first), "--steps", "0,0,1,0"]) == 0
     second = tmp_path / "second"
     code = main([*args, "--out", str(second), "--steps", "0,0,1,0", "--init",
@@ -348,7 +351,7 @@ def test_warm_start_keeps_the_reconstructor_options_of_its_init(shards, tmp_path
     from objectrec.model.reconstructor import checkpoint_confidence, checkpoint_mirror
 
     args = ["--data", str(shards), "--batch-size", "2", "--points", "256", "--steps", "0,0,1,0"]
-    tiny = ["--queries", "4", "--d2", "32", "--triplane", "8", "--decoder-layers", "1"]
+    tiny = [*TINY_ARGS, "--decoder-layers", "1"]
     first = tmp_path / "first"
     assert main([*args, *tiny, "--out", str(first)]) == 0
     config = json.loads((first / "final" / "config.json").read_text())
@@ -373,7 +376,7 @@ def test_cli_warm_start_deepens_the_decoder(shards, tmp_path):
 
     first = tmp_path / "first"
     args = ["--data", str(shards), "--batch-size", "2", "--points", "256", "--steps", "0,0,1,0"]
-    tiny = ["--queries", "4", "--d2", "32", "--triplane", "8", "--decoder-layers", "2"]
+    tiny = [*TINY_ARGS, "--decoder-layers", "2"]
     assert main([*args, *tiny, "--out", str(first)]) == 0
     deep = tmp_path / "deep"
     init = ["--init", str(first / "final")]
@@ -384,3 +387,85 @@ def test_cli_warm_start_deepens_the_decoder(shards, tmp_path):
     assert main([*args, *init, "--triplane", "12", "--out", str(finer)]) == 0
     assert load_checkpoint(finer / "final").cfg.triplane == 12
     assert main([*args, *init, "--decoder-layers", "1", "--out", str(tmp_path / "x")]) == 2
+
+
+# --- recipes ---------------------------------------------------------------------------
+
+
+def test_the_recipe_the_defaults_and_the_shipped_checkpoint_are_one_network():
+    """objectrec/configs/monoart.json's model section, ModelConfig() and the
+    shipped config.json's model section are equal; its train section is the
+    shipped checkpoint's (less the run's folders), its data section a dataset
+    spec sampled as the network's points are."""
+    from objectrec.model.checkpoint import DEFAULT_CHECKPOINT, read_config
+    from objectrec.train import load_recipe
+
+    shipped = read_config(DEFAULT_CHECKPOINT)
+    recipe = load_recipe("monoart")
+    assert recipe.model == ModelConfig() == ModelConfig.from_dict(shipped["model"])
+    ran = TrainConfig.from_dict(shipped["train"])
+    assert recipe.train == dataclasses.replace(ran, data=(), out=TrainConfig.out)
+    spec = recipe.dataset_spec()
+    assert spec.split == "train" and spec.observation.crease_share == recipe.model.crease_share
+
+
+def test_a_recipe_is_read_strictly(tmp_path):
+    import json
+
+    from objectrec.train import RecipeError, load_recipe
+    from objectrec.train.recipe import recipe_path
+
+    with pytest.raises(RecipeError, match=r"nosuch\.json: no such recipe \(shipped: .*monoart"):
+        load_recipe("nosuch")
+    good = json.loads(recipe_path("monoart").read_text())
+    for section, key in (("model", "dropout"), ("train", "roll"), ("train", "out")):
+        bad = json.loads(json.dumps(good))
+        bad[section][key] = 0.0
+        path = tmp_path / "bad.json"
+        path.write_text(json.dumps(bad))
+        with pytest.raises(RecipeError, match=rf"bad\.json: {section}: unknown fields \['{key}'\]"):
+            load_recipe(path)
+    del good["data"]
+    path.write_text(json.dumps(good))
+    with pytest.raises(RecipeError, match=r"expected the sections \['model', 'train', 'data'\]"):
+        load_recipe(path)
+
+
+def test_cli_recipe_with_a_tiny_override_trains_two_steps(shards, tmp_path):
+    """--recipe monoart gives the shipped recipe; the options given override it."""
+    from objectrec.model.checkpoint import read_config
+    from objectrec.train import load_recipe
+
+    out = tmp_path / "run"
+    code = main(["--recipe", "monoart", "--data", str(shards), "--out", str(out),
+                 "--steps", "0,0,2,0", "--batch-size", "2", "--points", "256", "--threads", "0",
+                 *TINY_ARGS, "--decoder-layers", "1"])  # fmt: skip
+    assert code == 0
+    saved = read_config(out / "final")
+    assert saved["state"]["step"] == 2 and all(np.isfinite(_losses(out)))
+    recipe = load_recipe("monoart")
+    model = ModelConfig.from_dict(saved["model"])
+    assert (model.d2, model.decoder_layers, model.local_k) == (32, 1, 0)
+    assert (model.grid, model.ffn, model.points) == (recipe.model.grid, 256, 8192)
+    train_cfg = TrainConfig.from_dict(saved["train"])
+    assert [s.steps for s in train_cfg.stages] == [0, 0, 2, 0]
+    assert [s.lr for s in train_cfg.stages] == [s.lr for s in recipe.train.stages]
+    assert train_cfg.grad_clip == recipe.train.grad_clip and train_cfg.threads == 0
+
+
+def test_cli_help_offers_only_what_the_recipe_holds(capsys):
+    """Every option of objectrec train is a field of the recipe (model or
+    train), or says where the run reads and writes and how it starts."""
+    from objectrec.train.cli import _MODEL_OPTIONS, _TRAIN_OPTIONS, _parser
+
+    with pytest.raises(SystemExit):
+        main(["--help"])
+    shown = capsys.readouterr().out
+    for removed in ("--local-motion", "--local-draws", "--local-mask-noise", "--masked-attention",
+                    "--roll", "--stretch", "--no-triplet"):  # fmt: skip
+        assert removed not in shown
+    dests = {a.dest for a in _parser()._actions} - {"help"}
+    run = {"data", "out", "recipe", "steps", "lr", "init", "resume", "verbose"}
+    assert dests == run | set(_MODEL_OPTIONS) | set(_TRAIN_OPTIONS)
+    assert set(_MODEL_OPTIONS) <= {f.name for f in dataclasses.fields(ModelConfig)}
+    assert set(_TRAIN_OPTIONS) <= {f.name for f in dataclasses.fields(TrainConfig)}
