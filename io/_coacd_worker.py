@@ -1,9 +1,10 @@
 """Runs one CoACD decomposition in a child process (see :mod:`assetio.collision`).
 
-Reads an ``.npz`` (vertices, faces, and the keyword arguments as a JSON string)
-on stdin and writes an ``.npz`` of pieces (``v0``, ``f0``, ``v1``, ...) on
-stdout. Running CoACD out of process lets the parent stop it at a deadline and
-survive a crash inside the C++ library.
+Run as ``python -m assetio._coacd_worker PARENT_PID``; it ends itself soon
+after that process dies. Reads an ``.npz`` (vertices, faces, and the keyword
+arguments as a JSON string) on stdin and writes an ``.npz`` of pieces
+(``v0``, ``f0``, ``v1``, ...) on stdout. Running CoACD out of process lets
+the parent stop it at a deadline and survive a crash inside the C++ library.
 """
 
 from __future__ import annotations
@@ -14,8 +15,11 @@ import sys
 
 import numpy as np
 
+from assetio.processes import exit_with_parent
+
 
 def main() -> None:
+    exit_with_parent(int(sys.argv[1]))  # a killed build leaves no decomposition running
     data = np.load(io.BytesIO(sys.stdin.buffer.read()))
     kwargs = json.loads(str(data["kwargs"]))
     import coacd

@@ -115,8 +115,42 @@ def _key(mesh: trimesh.Trimesh, config: CollisionConfig) -> str:
     return h.hexdigest()
 
 
+class _Children:
+    """The CoACD processes of one call: an interrupt (Ctrl-C, SIGTERM) kills them all at once."""
+
+    def __init__(self) -> None:
+        self._lock = threading.Lock()
+        self._live: set[subprocess.Popen] = set()
+        self.stopped = False
+
+    def run(self, args: list[str], data: bytes, timeout: float) -> subprocess.CompletedProcess:
+        """``subprocess.run(args, input=data, timeout=timeout)``, killed by :meth:`stop`."""
+        with self._lock:
+            if self.stopped:
+                raise RuntimeError("stopped")
+            pipe = subprocess.PIPE
+            proc = subprocess.Popen(args, stdin=pipe, stdout=pipe, stderr=pipe)
+            self._live.add(proc)
+        try:
+            out, err = proc.communicate(data, timeout=timeout)
+        except BaseException:  # its deadline, or an interrupt in this thread
+            proc.kill()
+            proc.communicate()
+            raise
+        finally:
+            with self._lock:
+                self._live.discard(proc)
+        return subprocess.CompletedProcess(args, proc.returncode, out, err)
+
+    def stop(self) -> None:
+        with self._lock:
+            self.stopped = True
+            for proc in self._live:
+                proc.kill()
+
+
 def decompose(
-    mesh: trimesh.Trimesh, config: CollisionConfig | None = None
+    mesh: trimesh.Trimesh, config: CollisionConfig | None = None, children: _Children | None = None
 ) -> tuple[trimesh.Trimesh, ...]:
     """Convex pieces covering ``mesh`` (same frame), cached by content and settings."""
     config = config or CollisionConfig()
@@ -125,7 +159,9 @@ def decompose(
         if key in _cache:
             _cache.move_to_end(key)
             return _cache[key]
-    pieces = _decompose(mesh, config)
+    pieces = _decompose(mesh, config, children or _Children())
+    if children is not None and children.stopped:
+        return pieces  # cut short: not the decomposition the settings ask for
     with _cache_lock:
         pieces = _cache.setdefault(key, pieces)
         while len(_cache) > _CACHE_SIZE:
@@ -133,7 +169,9 @@ def decompose(
     return pieces
 
 
-def _decompose(mesh: trimesh.Trimesh, config: CollisionConfig) -> tuple[trimesh.Trimesh, ...]:
+def _decompose(
+    mesh: trimesh.Trimesh, config: CollisionConfig, children: _Children
+) -> tuple[trimesh.Trimesh, ...]:
     if config.method == "hull" or mesh.is_convex:
         return (convex_hull(mesh),)
     convex, concave = [], []
@@ -142,7 +180,7 @@ def _decompose(mesh: trimesh.Trimesh, config: CollisionConfig) -> tuple[trimesh.
     pieces = [convex_hull(part) for part in convex]
     if concave:
         rest = trimesh.util.concatenate(concave) if len(concave) > 1 else concave[0]
-        pieces.extend(_coacd(rest, config))
+        pieces.extend(_coacd(rest, config, children))
     return tuple(pieces)
 
 
@@ -158,7 +196,9 @@ def _is_convex(part: trimesh.Trimesh, tolerance: float) -> bool:
     return hull <= 1e-12 or abs(hull - abs(part.volume)) <= tolerance * hull
 
 
-def _coacd(mesh: trimesh.Trimesh, config: CollisionConfig) -> list[trimesh.Trimesh]:
+def _coacd(
+    mesh: trimesh.Trimesh, config: CollisionConfig, children: _Children
+) -> list[trimesh.Trimesh]:
     """CoACD pieces of ``mesh`` within the time budget; its hull otherwise."""
     kwargs = {
         "threshold": config.threshold,
@@ -172,15 +212,15 @@ def _coacd(mesh: trimesh.Trimesh, config: CollisionConfig) -> list[trimesh.Trime
     buf = io.BytesIO()
     np.savez(buf, vertices=mesh.vertices, faces=mesh.faces, kwargs=json.dumps(kwargs))
     try:
-        done = subprocess.run(
-            [sys.executable, "-m", "assetio._coacd_worker"],
-            input=buf.getvalue(),
-            capture_output=True,
-            timeout=config.time_budget,
-            check=False,
+        done = children.run(
+            [sys.executable, "-m", "assetio._coacd_worker", str(os.getpid())],
+            buf.getvalue(),
+            config.time_budget,
         )
     except subprocess.TimeoutExpired:
         log.warning("coacd ran past its %.0f s budget: using the convex hull", config.time_budget)
+        return [convex_hull(mesh)]
+    if children.stopped:
         return [convex_hull(mesh)]
     if done.returncode != 0:
         err = done.stderr.decode(errors="replace").strip().splitlines()
@@ -219,15 +259,21 @@ def with_collision(
 
     Links are decomposed concurrently, ``workers`` at a time (default: the CPU
     count): CoACD runs in child processes, so threads suffice to keep every
-    core busy.
+    core busy. An exception in the calling thread (KeyboardInterrupt, the
+    CLI's SIGTERM) kills the running children at once.
     """
     meshes = [link.mesh for link in obj.links if link.mesh is not None]
     workers = max(1, min(workers or os.cpu_count() or 1, len(meshes)))
-    if workers > 1:
-        with ThreadPoolExecutor(max_workers=workers) as pool:
-            pieces = iter(list(pool.map(lambda m: decompose(m, config), meshes)))
-    else:
-        pieces = iter([decompose(m, config) for m in meshes])
+    children = _Children()
+    pool = ThreadPoolExecutor(max_workers=workers)
+    try:
+        pieces = iter(list(pool.map(lambda m: decompose(m, config, children), meshes)))
+    except BaseException:  # Ctrl-C, SIGTERM: no decomposition outlives the call
+        pool.shutdown(wait=False, cancel_futures=True)
+        children.stop()
+        raise
+    finally:
+        pool.shutdown(wait=True)
     links = tuple(
         link if link.mesh is None else replace(link, collision=next(pieces)) for link in obj.links
     )

@@ -15,10 +15,10 @@ from __future__ import annotations
 
 import multiprocessing
 import os
-import threading
-import time
 from collections.abc import Callable
 from concurrent.futures import ProcessPoolExecutor
+
+from assetio.processes import exit_with_parent
 
 __all__ = ["process_pool", "share_cores"]
 
@@ -33,20 +33,10 @@ def share_cores(threads: int) -> None:
     torch.set_num_threads(threads)
 
 
-PARENT_POLL_S = 1.0
-"""How often a worker checks that the process that started it is still alive."""
-
-
-def _exit_with_parent(parent: int) -> None:
-    while os.getppid() == parent:
-        time.sleep(PARENT_POLL_S)
-    os._exit(1)  # orphaned: whatever it was doing has no one to return to
-
-
 def _start(parent: int, threads: int, initializer: Callable | None, initargs: tuple) -> None:
     # the parent's pid comes from the parent: one killed while this worker was
     # still starting has already left it to another parent
-    threading.Thread(target=_exit_with_parent, args=(parent,), daemon=True).start()
+    exit_with_parent(parent)
     share_cores(threads)
     if initializer is not None:
         initializer(*initargs)

@@ -40,9 +40,10 @@ class SceneResult:
         return self.report is not None and self.report.ok
 
 
-def _build_one(scene: str, out: str, options: BuildOptions) -> SceneResult:
+def _build_one(scene: str, out: str, options: BuildOptions, force: bool) -> SceneResult:
     try:
-        return SceneResult(scene, out, report=build_scene(scene, out, options=options))
+        report = build_scene(scene, out, options=options, force=force)
+        return SceneResult(scene, out, report=report)
     except Exception as e:  # reported per scene; the batch goes on
         return SceneResult(scene, out, error=f"{type(e).__name__}: {e}")
 
@@ -71,8 +72,12 @@ def build_scenes(
     workers: int | None = None,
     options: BuildOptions | None = None,
     on_done: Callable[[SceneResult], None] | None = None,
+    force: bool = False,
 ) -> list[SceneResult]:
     """Build every scene; results in the order given.
+
+    Each output folder is guarded as :func:`~scenekit.build_scene` guards it
+    (``force`` as there): a scene whose folder is refused gets its error.
 
     Without ``executor``, a pool of ``workers`` local processes (default: the
     CPU count) is started for the call (spawned, so torch's threads are safe),
@@ -88,7 +93,7 @@ def build_scenes(
         executor = process_pool(workers)
     try:
         futures = {
-            executor.submit(_build_one, s, o, options): k
+            executor.submit(_build_one, s, o, options, force): k
             for k, (s, o) in enumerate(zip(scenes, targets, strict=True))
         }
         results: list[SceneResult | None] = [None] * len(scenes)

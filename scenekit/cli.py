@@ -18,10 +18,17 @@ Exit codes:
     0  done (build: every object as asked; validate: every object passes)
     1  unexpected error (a bug: please report it with the traceback from -v)
     2  bad command line
-    3  bad input: the scene (or an importer's folder) is invalid; nothing was written
+    3  bad input: the scene (or an importer's folder) is invalid, or -o would lose files
+       that are not scenekit's (an existing folder that is not a build: --force); nothing
+       was written
     4  build finished, but some objects failed to reconstruct and were exported
        rigid (see report.json); --allow-partial turns this into 0
     5  validate: some object failed a check
+  130  interrupted (SIGINT, Ctrl-C); nothing was published
+  143  terminated (SIGTERM); nothing was published
+
+Output folders: build and export-example write a new, empty or earlier-built -o folder;
+they never delete a file they did not write (see scenekit.output).
 """
 
 from __future__ import annotations
@@ -35,6 +42,11 @@ from pathlib import Path
 EXIT_OK, EXIT_ERROR, EXIT_USAGE, EXIT_INPUT, EXIT_PARTIAL, EXIT_INVALID = 0, 1, 2, 3, 4, 5
 
 EXAMPLES = ("cabinet", "laptop", "door_with_handle")
+
+FORCE_HELP = (
+    "write into an -o folder that exists and is not a scenekit build "
+    "(only the files scenekit writes are replaced; nothing else is deleted)"
+)
 
 
 def _console():
@@ -81,7 +93,7 @@ def _build_one(args, options) -> int:
         def progress(object_id: str, stage: str) -> None:
             bar.update(task, advance=1, description=f"{object_id}: {stage}")
 
-        report = build_scene(scene, args.out, options=options, progress=progress)
+        report = build_scene(scene, args.out, options=options, progress=progress, force=args.force)
         bar.update(task, completed=len(scene.objects) * len(stages), description=scene.name)
     _summary(report)
     if not report.ok and not args.allow_partial:
@@ -122,6 +134,7 @@ def _build_many(args, options) -> int:
                 workers=args.workers,
                 options=options,
                 on_done=lambda _r: bar.advance(task),
+                force=args.force,
             )
     finally:
         if client is not None:
@@ -300,27 +313,38 @@ def _cmd_import(args) -> int:
 # -- export-example -------------------------------------------------------------------------------
 
 
-def _export_example(name: str, out: Path, decompose: bool) -> list[Path]:
+def _export_example(name: str, out: Path, decompose: bool, force: bool) -> list[Path]:
     from assetio import examples, write_mjcf, write_urdf, write_usd
     from assetio.collision import CollisionConfig, with_collision
 
-    from .pipeline import staged_folder
+    from .output import GENERATOR, MANIFEST, check_output, staged_output
 
+    check_output(out, force=force)
     obj = with_collision(
         getattr(examples, name)(), CollisionConfig(method="coacd" if decompose else "hull")
     )
-    with staged_folder(out) as tmp:
+    with staged_output(out, force=force) as tmp:
         files = [
             write_usd(tmp / f"{name}.usda", obj),
             write_urdf(obj, tmp / "urdf" / f"{name}.urdf"),
             write_mjcf(obj, tmp / "mjcf" / f"{name}.xml"),
         ]
+        every = sorted(str(p.relative_to(tmp)) for p in tmp.rglob("*") if p.is_file())
+        manifest = {"generator": GENERATOR, "example": name, "files": every}
+        (tmp / MANIFEST).write_text(json.dumps(manifest, indent=2) + "\n")
     return [out / f.relative_to(tmp) for f in files]
 
 
 def _cmd_export_example(args) -> int:
+    from assetio.errors import SceneError
+
     try:
-        files = _export_example(args.name, args.out, not args.no_collision_decomposition)
+        files = _export_example(
+            args.name, args.out, not args.no_collision_decomposition, args.force
+        )
+    except SceneError as e:
+        print(f"scenekit export-example: {e}", file=sys.stderr)
+        return EXIT_INPUT
     except OSError as e:
         print(f"scenekit export-example: {e}", file=sys.stderr)
         return EXIT_ERROR
@@ -345,6 +369,7 @@ def _parser() -> argparse.ArgumentParser:
     b = sub.add_parser("build", help="build scene(s) into simulator-ready files")
     b.add_argument("scenes", nargs="+", help="scene.json file(s)")
     b.add_argument("-o", "--out", required=True, help="output folder (one per scene for many)")
+    b.add_argument("--force", action="store_true", help=FORCE_HELP)
     b.add_argument("--workers", type=int, default=None, help="processes for many scenes")
     b.add_argument("--cluster", help="a Dask scheduler address, e.g. tcp://10.0.0.5:8786")
     b.add_argument("--device", choices=("cpu", "cuda"), default="cpu")
@@ -394,6 +419,7 @@ def _parser() -> argparse.ArgumentParser:
     ex = sub.add_parser("export-example", help="export a shipped example object")
     ex.add_argument("name", choices=EXAMPLES)
     ex.add_argument("-o", "--out", type=Path, required=True, help="output folder")
+    ex.add_argument("--force", action="store_true", help=FORCE_HELP)
     ex.add_argument("--no-collision-decomposition", action="store_true", help="one hull per link")
     ex.set_defaults(run=_cmd_export_example)
     return parser
@@ -405,8 +431,14 @@ def main(argv: list[str] | None = None) -> int:
         level=logging.INFO if args.verbose else logging.WARNING,
         format="%(levelname)s %(name)s: %(message)s",
     )
+    from .output import Interrupted, interrupt_signals
+
     try:
-        return args.run(args)
+        with interrupt_signals():
+            return args.run(args)
+    except Interrupted as e:
+        print(f"scenekit {args.command}: {e}: nothing was written", file=sys.stderr)
+        return 128 + e.signum  # 130 for SIGINT, 143 for SIGTERM
     except KeyboardInterrupt:
         return 130
     except Exception as e:

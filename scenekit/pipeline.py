@@ -7,7 +7,7 @@
     for each object:
         reconstruct (or keep rigid) → collision shapes → place at its pose
     export scene.usda, objects/<id>/..., report.json  # into a staging folder
-    rename the staging folder to ``out``              # whole or not at all
+    publish it to ``out``                             # whole or not at all
 
 Output (``out/``)::
 
@@ -15,11 +15,15 @@ Output (``out/``)::
     objects/<id>/urdf/<id>.urdf the object in its own frame (scale baked), meshes/ beside
     objects/<id>/mjcf/<id>.xml  the object at its pose, meshes/ beside
     objects/<id>/parts/<link>.obj  each part's mesh in the world frame, at rest
-    report.json                 per object: status, parts, world-frame joints, timings
+    report.json                 per object: status, parts, world-frame joints, timings;
+                                every file the build wrote (``files``)
+
+``out`` must be new, empty or an earlier build; only scenekit's own files in
+it are ever replaced (:mod:`scenekit.output`).
 
 An object whose reconstruction fails is exported as one rigid body with
 ``status = "failed"`` and the reason in its report; :class:`BuildReport.ok` is
-then False (the CLI exits 3 unless ``--allow-partial``). Bad input (a missing
+then False (the CLI exits 4 unless ``--allow-partial``). Bad input (a missing
 mesh, an invalid pose) raises :class:`~assetio.errors.SceneError` before
 anything is written.
 """
@@ -29,11 +33,8 @@ from __future__ import annotations
 import json
 import logging
 import os
-import shutil
-import tempfile
 import time
-from collections.abc import Callable, Iterator
-from contextlib import contextmanager
+from collections.abc import Callable
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Any
@@ -48,9 +49,10 @@ from assetio.scene import Scene, SceneObject, load_scene
 from assetio.transforms import quat_wxyz
 from objectrec.protocol import Reconstructor
 
+from .output import GENERATOR, MANIFEST, check_output, staged_output
 from .reconstructors import get_reconstructor
 
-__all__ = ["FORMATS", "BuildOptions", "BuildReport", "ObjectReport", "build_scene", "staged_folder"]
+__all__ = ["FORMATS", "BuildOptions", "BuildReport", "ObjectReport", "build_scene"]
 
 log = logging.getLogger(__name__)
 
@@ -123,7 +125,7 @@ class BuildReport:
     reconstructor: str
     objects: list[ObjectReport]
     seconds: float
-    files: list[str]
+    files: list[str]  # every file the build wrote (out-relative), report.json aside
 
     @property
     def ok(self) -> bool:
@@ -135,7 +137,7 @@ class BuildReport:
         return [o.id for o in self.objects if o.status == "failed"]
 
     def to_json(self) -> dict[str, Any]:
-        return {**asdict(self), "ok": self.ok}
+        return {"generator": GENERATOR, **asdict(self), "ok": self.ok}
 
 
 def build_scene(
@@ -145,13 +147,21 @@ def build_scene(
     reconstructor: Reconstructor | None = None,
     options: BuildOptions | None = None,
     progress: Progress | None = None,
+    force: bool = False,
 ) -> BuildReport:
-    """Build ``scene`` (a ``scene.json`` path or a loaded :class:`Scene`) into ``out``."""
+    """Build ``scene`` (a ``scene.json`` path or a loaded :class:`Scene`) into ``out``.
+
+    ``out`` must be new, empty or a previous build, else :class:`OutputError`
+    is raised before any work; ``force`` writes into any folder. Only the files
+    of a previous build and of this one are replaced (see :mod:`scenekit.output`).
+    """
     start = time.perf_counter()
     options = options or BuildOptions()
     progress = progress or (lambda _id, _stage: None)
     if not isinstance(scene, Scene):
         scene = load_scene(scene)
+    out = Path(out)
+    check_output(out, scene_dir=scene.root, force=force)
     reconstructor = reconstructor or get_reconstructor(options.reconstructor, options.device)
     meshes = {obj.id: _load_mesh(scene, k, obj) for k, obj in enumerate(scene.objects)}
 
@@ -162,26 +172,32 @@ def build_scene(
         placed.append(p)
         reports.append(report)
 
-    out = Path(out)
-    with staged_folder(out) as staging:
-        files = _export(staging, placed, reports, options, progress)
+    with staged_output(out, scene_dir=scene.root, force=force) as staging:
+        _export(staging, placed, reports, options, progress)
         report = BuildReport(
             scene=scene.name,
             out=str(out),
             reconstructor=reconstructor.name,
             objects=reports,
             seconds=time.perf_counter() - start,
-            files=files,
+            files=[],
         )
-        (staging / "report.json").write_text(json.dumps(report.to_json(), indent=2) + "\n")
+        _write_report(staging, report)
         if options.previews:
             from .render import render_build
 
             for r, path in zip(reports, render_build(staging), strict=True):
                 r.preview = str(path.relative_to(staging))
-                report.files.append(r.preview)
-            (staging / "report.json").write_text(json.dumps(report.to_json(), indent=2) + "\n")
+        report.files = sorted(
+            str(p.relative_to(staging)) for p in staging.rglob("*") if p.is_file()
+        )
+        report.files.remove(MANIFEST)
+        _write_report(staging, report)
     return report
+
+
+def _write_report(folder: Path, report: BuildReport) -> None:
+    (folder / MANIFEST).write_text(json.dumps(report.to_json(), indent=2) + "\n")
 
 
 def _load_mesh(scene: Scene, k: int, obj: SceneObject) -> trimesh.Trimesh:
@@ -294,55 +310,27 @@ def _export(
     reports: list[ObjectReport],
     options: BuildOptions,
     progress: Progress,
-) -> list[str]:
-    """Write every file into the staging folder; returns their relative paths."""
+) -> None:
+    """Write every file into the staging folder."""
     from assetio import write_mjcf, write_urdf, write_usd
 
-    files: list[Path] = []
     for p, report in zip(placed, reports, strict=True):
         progress(p.id, "export")
         t = time.perf_counter()
         folder = stage / "objects" / p.id
         if "urdf" in options.formats:
-            files.append(write_urdf(p.object, folder / "urdf" / f"{p.id}.urdf"))
+            write_urdf(p.object, folder / "urdf" / f"{p.id}.urdf")
         if "mjcf" in options.formats:
-            files.append(write_mjcf(p, folder / "mjcf" / f"{p.id}.xml"))
+            write_mjcf(p, folder / "mjcf" / f"{p.id}.xml")
         world = p.link_world_poses()
         for link in p.object.links:
             if link.mesh is not None:
                 path = folder / "parts" / f"{link.name}.obj"
                 path.parent.mkdir(parents=True, exist_ok=True)
                 link.mesh.copy().apply_transform(world[link.name]).export(path)
-                files.append(path)
         report.timings["export"] = time.perf_counter() - t
     if "usd" in options.formats:
         t = time.perf_counter()
-        files.append(write_usd(stage / "scene.usda", placed))
+        write_usd(stage / "scene.usda", placed)
         for report in reports:  # one stage for all objects: its time is shared
             report.timings["export"] += (time.perf_counter() - t) / len(reports)
-    return [str(f.relative_to(stage)) for f in files]
-
-
-@contextmanager
-def staged_folder(out: Path) -> Iterator[Path]:
-    """An empty folder beside ``out`` to write into: when the block ends it
-    replaces ``out`` whole (an older build included); when it raises, it is removed."""
-    out.parent.mkdir(parents=True, exist_ok=True)
-    staging = Path(tempfile.mkdtemp(prefix=f".{out.name}.partial-", dir=out.parent))
-    try:
-        yield staging
-        _publish(staging, out)
-    except BaseException:
-        shutil.rmtree(staging, ignore_errors=True)
-        raise
-
-
-def _publish(staging: Path, out: Path) -> None:
-    """Move the finished staging folder to ``out``, replacing an older build."""
-    if out.exists():
-        old = out.with_name(f".{out.name}.old-{os.getpid()}")
-        out.rename(old)
-        staging.rename(out)
-        shutil.rmtree(old, ignore_errors=True)
-    else:
-        staging.rename(out)

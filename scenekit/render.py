@@ -46,6 +46,8 @@ def render_build(
         sheet.save(path)
         entry["preview"] = str(path.relative_to(out))
         written.append(path)
+    files = report.setdefault("files", [])  # the build's own files, which a rebuild replaces
+    files.extend(sorted({str(p.relative_to(out)) for p in written} - set(files)))
     tmp = report_path.with_name(".report.json.tmp")
     tmp.write_text(json.dumps(report, indent=2) + "\n")
     os.replace(tmp, report_path)
