@@ -59,6 +59,8 @@ def _console():
 
 
 def _options(args):
+    from objectrec.registry import parse_options
+
     from .pipeline import BuildOptions
 
     formats = tuple(f.strip() for f in args.format.split(",") if f.strip())
@@ -67,6 +69,7 @@ def _options(args):
         decompose=not args.no_collision_decomposition,
         reconstructor=args.reconstructor,
         device=args.device,
+        reconstructor_options=parse_options(args.option),
         previews=args.previews,
     )
 
@@ -175,9 +178,11 @@ def _summary(report) -> None:
 
 def _cmd_build(args) -> int:
     from assetio.errors import SceneError
+    from objectrec.registry import RegistryError, check_device
 
     try:
         options = _options(args)
+        check_device(options.device)  # before any work, and before a cluster is asked
     except ValueError as e:
         print(f"scenekit build: {e}", file=sys.stderr)
         return EXIT_USAGE
@@ -188,6 +193,9 @@ def _cmd_build(args) -> int:
     except SceneError as e:
         print(f"scenekit build: {e}", file=sys.stderr)
         return EXIT_INPUT
+    except RegistryError as e:  # the reconstructor's name or its options
+        print(f"scenekit build: {e}", file=sys.stderr)
+        return EXIT_USAGE
 
 
 # -- validate, info, schema ------------------------------------------------------------------------
@@ -372,7 +380,18 @@ def _parser() -> argparse.ArgumentParser:
     b.add_argument("--force", action="store_true", help=FORCE_HELP)
     b.add_argument("--workers", type=int, default=None, help="processes for many scenes")
     b.add_argument("--cluster", help="a Dask scheduler address, e.g. tcp://10.0.0.5:8786")
-    b.add_argument("--device", choices=("cpu", "cuda"), default="cpu")
+    b.add_argument(
+        "--device", choices=("cpu", "cuda"), default="cpu", help="where the network runs"
+    )
+    b.add_argument(
+        "-O",
+        "--option",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="a reconstructor option, e.g. -O confidence=0.4 (repeatable; VALUE read as JSON "
+        "when it parses), as objectrec eval takes",
+    )
     b.add_argument("--format", default="usd,urdf,mjcf", help="any of usd,urdf,mjcf")
     b.add_argument(
         "--reconstructor", default="auto", help="auto (the network if installed), rigid, ..."

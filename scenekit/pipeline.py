@@ -34,7 +34,7 @@ import json
 import logging
 import os
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Any
@@ -73,7 +73,11 @@ class BuildOptions:
         reconstructor: a registered name (``objectrec eval --help`` lists
             them) or ``"auto"``: the shipped network when it is installed,
             else ``rigid``. Ignored when :func:`build_scene` gets an instance.
-        device: ``"cpu"`` or ``"cuda"``, for reconstructors that take one.
+        device: ``"cpu"`` or ``"cuda"``, for reconstructors that take one
+            (``"cuda"`` without CUDA raises ``DeviceUnavailable``, never falls
+            back to the CPU).
+        reconstructor_options: the reconstructor's own keyword options, e.g.
+            ``{"confidence": 0.4}`` (``scenekit build -O confidence=0.4``).
         previews: render ``previews/<id>.png`` (each object at six states; see
             :mod:`scenekit.render`) and link them in the report. Needs ``urdf``.
     """
@@ -87,6 +91,7 @@ class BuildOptions:
     )
     reconstructor: str = "auto"
     device: str = "cpu"
+    reconstructor_options: Mapping[str, Any] = field(default_factory=dict)
     previews: bool = False
 
     def __post_init__(self) -> None:
@@ -162,7 +167,9 @@ def build_scene(
         scene = load_scene(scene)
     out = Path(out)
     check_output(out, scene_dir=scene.root, force=force)
-    reconstructor = reconstructor or get_reconstructor(options.reconstructor, options.device)
+    reconstructor = reconstructor or get_reconstructor(
+        options.reconstructor, options.device, options.reconstructor_options
+    )
     meshes = {obj.id: _load_mesh(scene, k, obj) for k, obj in enumerate(scene.objects)}
 
     placed, reports = [], []

@@ -87,3 +87,38 @@ def test_build_scene_hands_its_device_to_the_reconstructor(scene_path, tmp_path,
     report = build_scene(scene_path, tmp_path / "out", options=options)
     assert report.ok and MADE == [{"device": "cuda", "confidence": 0.5}]
     assert json.loads((tmp_path / "out" / "report.json").read_text())["ok"] is True
+
+
+def test_cli_device_and_options_reach_the_reconstructor(scene_path, tmp_path, cuda):
+    from scenekit.cli import EXIT_OK, main
+
+    args = ["build", scene_path, "-o", str(tmp_path / "out"), "--no-collision-decomposition"]
+    assert main([*args, "--reconstructor", "fake", "--device", "cuda", "-O", "confidence=0.4"]) == (
+        EXIT_OK
+    )
+    assert MADE == [{"device": "cuda", "confidence": 0.4}]
+
+
+def test_cli_cuda_without_cuda_exits_2_with_nothing_written(scene_path, tmp_path, capsys):
+    from scenekit.cli import EXIT_USAGE, main
+
+    if torch.cuda.is_available():
+        pytest.skip("this machine has CUDA")
+    out = tmp_path / "out"
+    assert main(["build", scene_path, "-o", str(out), "--device", "cuda"]) == EXIT_USAGE
+    assert "CUDA is not available" in capsys.readouterr().err
+    assert not out.exists() and MADE == []
+
+
+@pytest.mark.parametrize(
+    ("option", "message"),
+    [("thresh=0.4", "unknown option 'thresh'"), ("confidence", "expected KEY=VALUE")],
+)
+def test_cli_bad_reconstructor_options_exit_2(scene_path, tmp_path, capsys, option, message):
+    from scenekit.cli import EXIT_USAGE, main
+
+    out = tmp_path / "out"
+    args = ["build", scene_path, "-o", str(out), "--reconstructor", "fake", "-O", option]
+    assert main(args) == EXIT_USAGE
+    assert message in capsys.readouterr().err
+    assert not out.exists()
