@@ -9,20 +9,19 @@ the network. Optimiser state for resuming lives beside them in
 from __future__ import annotations
 
 import json
-import math
 import os
 from pathlib import Path
 from typing import Any
 
 import torch
-import torch.nn.functional as F
 from safetensors.torch import load_file, save_file
 
 from .config import ModelConfig
 from .network import MonoArtNet, build_model
 
 __all__ = [
-    "DEFAULT_CHECKPOINT", "CheckpointError", "load_checkpoint", "load_weights", "save_checkpoint",
+    "DEFAULT_CHECKPOINT", "CheckpointError", "load_checkpoint", "load_weights", "read_config",
+    "read_weights", "save_checkpoint",
 ]  # fmt: skip
 
 DEFAULT_CHECKPOINT = Path(__file__).resolve().parent.parent / "weights"
@@ -73,74 +72,23 @@ def load_checkpoint(folder: str | Path = DEFAULT_CHECKPOINT, device: str = "cpu"
     return model.to(torch.device(device)).eval()
 
 
-def load_weights(model: MonoArtNet, folder: str | Path, *, partial: bool = False) -> list[str]:
-    """Load ``folder/model.safetensors`` into ``model``; return the names it lacked.
-
-    ``partial``: parameters the file lacks keep their values (a warm start
-    into a network with a branch the checkpoint was trained without); a
-    tensor of the file the network has no place for is an error either way.
-
-    A partial load also deepens the decoder: a checkpoint with fewer refinement
-    blocks than ``model`` keeps its first blocks in place and its last block
-    last, and the blocks inserted before it start as the identity
-    (:meth:`RefinementBlock.pass_through`, their part-class head copied from the
-    block before them; the checkpoint's last block for a first block), so the
-    deeper network computes what the checkpoint did.
-
-    A partial load also changes the tri-plane resolution: the learned position
-    embedding of the tri-plane cells (``reasoner.position``, one row per cell)
-    is resampled bilinearly to ``model``'s N_t, plane by plane; every other
-    weight of the reasoner does not depend on N_t.
-    """
+def read_weights(folder: str | Path) -> dict[str, torch.Tensor]:
+    """The tensors of ``folder/model.safetensors``, on the CPU."""
     weights = Path(folder) / "model.safetensors"
     if not weights.exists():
         raise CheckpointError(f"{weights}: no such file")
-    state = load_file(str(weights), device="cpu")
-    if partial and _POSITION in state:
-        state[_POSITION] = _resample_planes(state[_POSITION], model.reasoner.res)
-    have, want = (_decoder_depth(state) if partial else 0), len(model.decoder.blocks)
-    inserted = range(have - 1, want - 1) if 0 < have < want else range(0)
-    if inserted:
-        state = {_move_block(k, have - 1, want - 1): v for k, v in state.items()}
+    return load_file(str(weights), device="cpu")
+
+
+def load_weights(model: MonoArtNet, folder: str | Path) -> None:
+    """Load ``folder/model.safetensors`` into ``model``, which it must fit exactly.
+
+    A warm start into a network that differs from the checkpoint's is
+    :func:`objectrec.train.warmstart.warm_start`.
+    """
+    state = read_weights(folder)
     try:
-        result = model.load_state_dict(state, strict=not partial)
+        model.load_state_dict(state, strict=True)
     except RuntimeError as e:
+        weights = Path(folder) / "model.safetensors"
         raise CheckpointError(f"{weights}: does not fit the config ({e})") from e
-    if result.unexpected_keys:
-        unexpected = ", ".join(result.unexpected_keys)
-        raise CheckpointError(f"{weights}: weights the network has no place for: {unexpected}")
-    blocks = model.decoder.blocks
-    for i in inserted:
-        block, before = blocks[i], blocks[i - 1]
-        block.pass_through()
-        block.norm_cls.load_state_dict(before.norm_cls.state_dict())
-        block.to_text.load_state_dict(before.to_text.state_dict())
-        with torch.no_grad():
-            block.logit_scale.copy_(before.logit_scale)
-    return list(result.missing_keys)
-
-
-_BLOCK = "decoder.blocks."
-_POSITION = "reasoner.position"
-
-
-def _resample_planes(position: torch.Tensor, res: int) -> torch.Tensor:
-    """A (3 N², w) tri-plane embedding resampled bilinearly to (3 res², w)."""
-    n = math.isqrt(position.shape[0] // 3)
-    if 3 * n * n != position.shape[0] or n == res:
-        return position
-    planes = position.reshape(3, n, n, -1).permute(0, 3, 1, 2)
-    planes = F.interpolate(planes, size=(res, res), mode="bilinear", align_corners=True)
-    return planes.permute(0, 2, 3, 1).reshape(3 * res * res, -1).contiguous()
-
-
-def _decoder_depth(state: dict[str, torch.Tensor]) -> int:
-    """The number of refinement blocks a state dict holds."""
-    found = {int(k[len(_BLOCK) :].split(".", 1)[0]) for k in state if k.startswith(_BLOCK)}
-    return max(found) + 1 if found else 0
-
-
-def _move_block(key: str, old: int, new: int) -> str:
-    """``key`` renamed from refinement block ``old`` to block ``new`` (others unchanged)."""
-    prefix = f"{_BLOCK}{old}."
-    return f"{_BLOCK}{new}.{key[len(prefix) :]}" if key.startswith(prefix) else key

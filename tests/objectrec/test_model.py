@@ -125,73 +125,20 @@ def test_position_term_warm_starts_from_a_network_without_it():
         replace(TINY, position_bands=-1)
 
 
-def test_warm_start_deepens_the_decoder(tmp_path):
-    """A checkpoint with L blocks loads into a network with more: its last block
-    stays last, the inserted ones start as the identity, and every output is the
-    same until they train; a network with fewer blocks is refused."""
+def test_a_checkpoint_loads_only_into_the_network_it_fits(tmp_path):
+    """Loading for inference is strict: a deeper decoder or a finer tri-plane
+    than the checkpoint's is refused (a warm start is objectrec.train.warmstart)."""
     from dataclasses import replace
 
     from objectrec.model.checkpoint import load_weights
 
     torch.manual_seed(0)
-    shallow = build_model(TINY).eval()
-    save_checkpoint(tmp_path, shallow)
-    deep = build_model(replace(TINY, decoder_layers=4)).eval()
-    new = load_weights(deep, tmp_path, partial=True)
-    assert new and {k.split(".")[2] for k in new} == {"1", "2"}  # the two inserted blocks
-    torch.testing.assert_close(
-        deep.decoder.blocks[3].to_text.weight, shallow.decoder.blocks[1].to_text.weight
-    )
-    p, n = _points(B=1)
-    a, b = shallow(p, n), deep(p, n)
-    for field in ("masks", "confidence", "type_logits", "axis", "pivot", "limits", "part_logits"):
-        torch.testing.assert_close(getattr(a, field), getattr(b, field), msg=field)
-    finite = torch.isfinite(a.parent_logits)
-    torch.testing.assert_close(a.parent_logits[finite], b.parent_logits[finite])
-    assert len(b.aux_part_logits) == 3
-    # the inserted blocks are trainable: a nudge to one of them changes the result
-    with torch.no_grad():
-        deep.decoder.blocks[1].ffn[-1].weight.normal_()
-    assert not torch.allclose(a.masks, deep(p, n).masks)
-    with pytest.raises(CheckpointError, match="no place for"):
-        load_weights(build_model(replace(TINY, decoder_layers=1)), tmp_path, partial=True)
-    with pytest.raises(CheckpointError, match="does not fit"):
-        load_weights(build_model(replace(TINY, decoder_layers=4)), tmp_path)
-
-
-def test_warm_start_resamples_the_triplane_embedding(tmp_path):
-    """A checkpoint at N_t = 8 loads into a network at N_t = 12: each plane's
-    learned cell embedding is resampled on its own (corners kept, a constant
-    plane stays constant); a strict load is refused."""
-    from dataclasses import replace
-
-    from objectrec.model.checkpoint import load_weights
-
-    torch.manual_seed(0)
-    coarse = build_model(TINY).eval()
-    with torch.no_grad():
-        coarse.reasoner.position.view(3, 8, 8, -1)[1] = 5.0
-    save_checkpoint(tmp_path, coarse)
-    fine = build_model(replace(TINY, triplane=12)).eval()
-    assert load_weights(fine, tmp_path, partial=True) == []
-    old = coarse.reasoner.position.view(3, 8, 8, -1)
-    new = fine.reasoner.position.view(3, 12, 12, -1)
-    torch.testing.assert_close(new[1], torch.full_like(new[1], 5.0))
-    for plane in (0, 2):
-        for i, j in ((0, 0), (0, -1), (-1, 0), (-1, -1)):
-            torch.testing.assert_close(new[plane, i, j], old[plane, i, j])
-        # cell (5, 6) of 12 lies at (5, 6) * 7 / 11 of 8, between cells 3 and 4
-        u, v = 5 * 7 / 11 - 3, 6 * 7 / 11 - 3
-        o = old[plane]
-        expected = (1 - u) * ((1 - v) * o[3, 3] + v * o[3, 4]) + u * (
-            (1 - v) * o[4, 3] + v * o[4, 4]
-        )
-        torch.testing.assert_close(new[plane, 5, 6], expected)
-    torch.testing.assert_close(fine.reasoner.lift.weight, coarse.reasoner.lift.weight)
-    p, n = _points(B=1)
-    assert torch.isfinite(fine(p, n).masks).all()
-    with pytest.raises(CheckpointError, match="does not fit"):
-        load_weights(build_model(replace(TINY, triplane=12)), tmp_path)
+    model = build_model(TINY)
+    save_checkpoint(tmp_path, model)
+    load_weights(build_model(TINY), tmp_path)
+    for other in (replace(TINY, decoder_layers=4), replace(TINY, triplane=12)):
+        with pytest.raises(CheckpointError, match=r"model\.safetensors: does not fit the config"):
+            load_weights(build_model(other), tmp_path)
 
 
 def test_joint_motion_is_the_heads_output_in_float32():

@@ -389,6 +389,83 @@ def test_cli_warm_start_deepens_the_decoder(shards, tmp_path):
     assert main([*args, *init, "--decoder-layers", "1", "--out", str(tmp_path / "x")]) == 2
 
 
+# --- warm start ------------------------------------------------------------------------
+
+WARM = dataclasses.replace(TINY, decoder_layers=2)
+"""A network with two refinement blocks, to be deepened."""
+
+
+def _points(B=2, M=256, seed=0):
+    g = torch.Generator().manual_seed(seed)
+    p = torch.rand(B, M, 3, generator=g) - 0.5
+    n = torch.nn.functional.normalize(torch.randn(B, M, 3, generator=g), dim=-1)
+    return p, n
+
+
+def test_warm_start_deepens_the_decoder(tmp_path):
+    """A checkpoint with L blocks loads into a network with more: its last block
+    stays last, the inserted ones start as the identity, and every output is the
+    same until they train; a network with fewer blocks is refused."""
+    from objectrec.model import build_model, save_checkpoint
+    from objectrec.model.checkpoint import CheckpointError
+    from objectrec.train.warmstart import warm_start
+
+    torch.manual_seed(0)
+    shallow = build_model(WARM).eval()
+    save_checkpoint(tmp_path, shallow)
+    deep = build_model(dataclasses.replace(WARM, decoder_layers=4)).eval()
+    new = warm_start(deep, tmp_path)
+    assert new and {k.split(".")[2] for k in new} == {"1", "2"}  # the two inserted blocks
+    torch.testing.assert_close(
+        deep.decoder.blocks[3].to_text.weight, shallow.decoder.blocks[1].to_text.weight
+    )
+    p, n = _points(B=1)
+    a, b = shallow(p, n), deep(p, n)
+    for field in ("masks", "confidence", "type_logits", "axis", "pivot", "limits", "part_logits"):
+        torch.testing.assert_close(getattr(a, field), getattr(b, field), msg=field)
+    finite = torch.isfinite(a.parent_logits)
+    torch.testing.assert_close(a.parent_logits[finite], b.parent_logits[finite])
+    assert len(b.aux_part_logits) == 3
+    # the inserted blocks are trainable: a nudge to one of them changes the result
+    with torch.no_grad():
+        deep.decoder.blocks[1].ffn[-1].weight.normal_()
+    assert not torch.allclose(a.masks, deep(p, n).masks)
+    with pytest.raises(CheckpointError, match="no place for"):
+        warm_start(build_model(dataclasses.replace(WARM, decoder_layers=1)), tmp_path)
+
+
+def test_warm_start_resamples_the_triplane_embedding(tmp_path):
+    """A checkpoint at N_t = 8 loads into a network at N_t = 12: each plane's
+    learned cell embedding is resampled on its own (corners kept, a constant
+    plane stays constant)."""
+    from objectrec.model import build_model, save_checkpoint
+    from objectrec.train.warmstart import warm_start
+
+    torch.manual_seed(0)
+    coarse = build_model(WARM).eval()
+    with torch.no_grad():
+        coarse.reasoner.position.view(3, 8, 8, -1)[1] = 5.0
+    save_checkpoint(tmp_path, coarse)
+    fine = build_model(dataclasses.replace(WARM, triplane=12)).eval()
+    assert warm_start(fine, tmp_path) == []
+    old = coarse.reasoner.position.view(3, 8, 8, -1)
+    new = fine.reasoner.position.view(3, 12, 12, -1)
+    torch.testing.assert_close(new[1], torch.full_like(new[1], 5.0))
+    for plane in (0, 2):
+        for i, j in ((0, 0), (0, -1), (-1, 0), (-1, -1)):
+            torch.testing.assert_close(new[plane, i, j], old[plane, i, j])
+        # cell (5, 6) of 12 lies at (5, 6) * 7 / 11 of 8, between cells 3 and 4
+        u, v = 5 * 7 / 11 - 3, 6 * 7 / 11 - 3
+        o = old[plane]
+        expected = (1 - u) * ((1 - v) * o[3, 3] + v * o[3, 4]) + u * (
+            (1 - v) * o[4, 3] + v * o[4, 4]
+        )
+        torch.testing.assert_close(new[plane, 5, 6], expected)
+    torch.testing.assert_close(fine.reasoner.lift.weight, coarse.reasoner.lift.weight)
+    p, n = _points(B=1)
+    assert torch.isfinite(fine(p, n).masks).all()
+
+
 # --- recipes ---------------------------------------------------------------------------
 
 
