@@ -18,8 +18,10 @@ import tempfile
 import time
 from pathlib import Path
 
+from assetio.collision import CollisionConfig
 from scenekit import BuildOptions
 from scenekit.batch import build_scenes
+from scenekit.pipeline import BUILD_COLLISION
 
 KITCHEN = Path(__file__).resolve().parents[1] / "examples" / "kitchen"
 
@@ -31,7 +33,8 @@ def main() -> None:
     parser.add_argument("--reconstructor", default="auto")
     parser.add_argument("--decompose", action="store_true")
     args = parser.parse_args()
-    options = BuildOptions(reconstructor=args.reconstructor, decompose=args.decompose)
+    collision = BUILD_COLLISION if args.decompose else CollisionConfig(method="hull")
+    options = BuildOptions(reconstructor=args.reconstructor, collision=collision)
 
     with tempfile.TemporaryDirectory() as tmp:
         scenes = []

@@ -82,7 +82,7 @@ def work():
         place(ready, Pose(translation=(1.2 * (i % 5), 1.0 * (i // 5), 0.0)), id=f"cab_{i}")
         for i in range(count)
     ]
-    write_usd(out + "/scene.usda", placed)
+    write_usd(placed, out + "/scene.usda")
 
 if case == "urdf":
     write_urdf(with_collision(obj, config), out + "/cabinet.urdf")

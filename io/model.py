@@ -33,6 +33,7 @@ import numpy as np
 import trimesh
 
 from .errors import ModelError
+from .meshio import check_mesh
 
 __all__ = [
     "DEFAULT_DENSITY",
@@ -175,16 +176,6 @@ def _symmetrise(m: np.ndarray) -> np.ndarray:
     return (m + m.T) / 2.0
 
 
-def _check_mesh(mesh: Any, where: str) -> trimesh.Trimesh:
-    if not isinstance(mesh, trimesh.Trimesh):
-        raise ModelError(f"{where}: expected a trimesh.Trimesh, got {type(mesh).__name__}")
-    if len(mesh.faces) == 0:
-        raise ModelError(f"{where}: mesh has no faces")
-    if not np.all(np.isfinite(mesh.vertices)):
-        raise ModelError(f"{where}: mesh has non-finite vertices (NaN or inf)")
-    return mesh
-
-
 @dataclass(frozen=True, eq=False)
 class Link:
     """A rigid part.
@@ -215,7 +206,7 @@ class Link:
             raise ModelError(f"link name must be a non-empty string, got {self.name!r}")
         where = f"link {self.name!r}"
         if self.mesh is not None:
-            _check_mesh(self.mesh, f"{where}.mesh")
+            check_mesh(self.mesh, f"{where}.mesh", ModelError)
         density = float(self.density)
         if not math.isfinite(density) or density <= 0:
             raise ModelError(f"{where}.density: must be a finite number > 0, got {self.density!r}")
@@ -225,7 +216,7 @@ class Link:
         if self.collision is not None:
             pieces = tuple(self.collision)
             for k, piece in enumerate(pieces):
-                _check_mesh(piece, f"{where}.collision[{k}]")
+                check_mesh(piece, f"{where}.collision[{k}]", ModelError)
             object.__setattr__(self, "collision", pieces)
         if self.color is not None:
             rgb = _finite_array(self.color, (3,), f"{where}.color")

@@ -256,8 +256,8 @@ def build_stage(placed: Sequence[Placed], options: UsdOptions | None = None) -> 
 
 
 def write_usd(
-    path: str | os.PathLike,
     objects: Placed | ArticulatedObject | Sequence[Placed | ArticulatedObject],
+    path: str | os.PathLike,
     options: UsdOptions | None = None,
 ) -> Path:
     """Write ``objects`` as one USD stage at ``path`` (.usda or .usd/.usdc).

@@ -59,14 +59,17 @@ def _console():
 
 
 def _options(args):
+    from assetio.collision import CollisionConfig
     from objectrec.registry import parse_options
 
-    from .pipeline import BuildOptions
+    from .pipeline import BUILD_COLLISION, BuildOptions
 
     formats = tuple(f.strip() for f in args.format.split(",") if f.strip())
     return BuildOptions(
         formats=formats,
-        decompose=not args.no_collision_decomposition,
+        collision=CollisionConfig(method="hull")
+        if args.no_collision_decomposition
+        else BUILD_COLLISION,
         reconstructor=args.reconstructor,
         device=args.device,
         reconstructor_options=parse_options(args.option),
@@ -333,7 +336,7 @@ def _export_example(name: str, out: Path, decompose: bool, force: bool) -> list[
     )
     with staged_output(out, force=force) as tmp:
         files = [
-            write_usd(tmp / f"{name}.usda", obj),
+            write_usd(obj, tmp / f"{name}.usda"),
             write_urdf(obj, tmp / "urdf" / f"{name}.urdf"),
             write_mjcf(obj, tmp / "mjcf" / f"{name}.xml"),
         ]

@@ -39,12 +39,12 @@ from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 import trimesh
 
 from assetio import ArticulatedObject, JointType, Link, Placed, place
 from assetio.collision import CollisionConfig, with_collision
 from assetio.errors import SceneError
+from assetio.meshio import load_mesh
 from assetio.scene import Scene, SceneObject, load_scene
 from assetio.transforms import quat_wxyz
 from objectrec.protocol import Reconstructor
@@ -52,11 +52,21 @@ from objectrec.protocol import Reconstructor
 from .output import GENERATOR, MANIFEST, check_output, staged_output
 from .reconstructors import get_reconstructor
 
-__all__ = ["FORMATS", "BuildOptions", "BuildReport", "ObjectReport", "build_scene"]
+__all__ = [
+    "BUILD_COLLISION",
+    "FORMATS",
+    "BuildOptions",
+    "BuildReport",
+    "ObjectReport",
+    "build_scene",
+]
 
 log = logging.getLogger(__name__)
 
 FORMATS = ("usd", "urdf", "mjcf")
+
+BUILD_COLLISION = CollisionConfig(time_budget=10.0, mcts_iterations=20, resolution=500)
+"""A build's collision shapes: CoACD per part, sized for a scene's worth of objects."""
 
 #: ``progress(object_id, stage)`` is called as each object enters a stage.
 Progress = Callable[[str, str], None]
@@ -68,8 +78,9 @@ class BuildOptions:
 
     Attributes:
         formats: any of ``"usd"`` (the scene stage), ``"urdf"``, ``"mjcf"``.
-        decompose: convex decomposition of each part (else one hull per part).
-        collision: decomposition settings (a per-part time budget among them).
+        collision: how collision shapes are made: :data:`BUILD_COLLISION`
+            (a CoACD decomposition of each part), or
+            ``CollisionConfig(method="hull")`` (one convex hull per part).
         reconstructor: a registered name (``objectrec eval --help`` lists
             them) or ``"auto"``: the shipped network when it is installed,
             else ``rigid``. Ignored when :func:`build_scene` gets an instance.
@@ -83,12 +94,7 @@ class BuildOptions:
     """
 
     formats: tuple[str, ...] = FORMATS
-    decompose: bool = True
-    collision: CollisionConfig = field(
-        default_factory=lambda: CollisionConfig(
-            time_budget=10.0, mcts_iterations=20, resolution=500
-        )
-    )
+    collision: CollisionConfig = BUILD_COLLISION
     reconstructor: str = "auto"
     device: str = "cpu"
     reconstructor_options: Mapping[str, Any] = field(default_factory=dict)
@@ -208,16 +214,7 @@ def _write_report(folder: Path, report: BuildReport) -> None:
 
 
 def _load_mesh(scene: Scene, k: int, obj: SceneObject) -> trimesh.Trimesh:
-    where = f"objects[{k}].mesh"
-    try:
-        mesh = trimesh.load(scene.path(obj.mesh), force="mesh", process=False)
-    except Exception as e:
-        raise SceneError(f"{where}: cannot read {obj.mesh!r} ({e})") from e
-    if not isinstance(mesh, trimesh.Trimesh) or len(mesh.faces) == 0:
-        raise SceneError(f"{where}: {obj.mesh!r} holds no triangles")
-    if not np.all(np.isfinite(mesh.vertices)):
-        raise SceneError(f"{where}: {obj.mesh!r} has non-finite vertex coordinates")
-    return mesh
+    return load_mesh(scene.path(obj.mesh), f"objects[{k}].mesh {obj.mesh!r}", SceneError)
 
 
 def _rigid(obj: SceneObject, mesh: trimesh.Trimesh) -> ArticulatedObject:
@@ -263,8 +260,7 @@ def _build_object(
 
     progress(obj.id, "collision")
     t = time.perf_counter()
-    config = options.collision if options.decompose else replace(options.collision, method="hull")
-    result = with_collision(result, config)
+    result = with_collision(result, options.collision)
     report.timings["collision"] = time.perf_counter() - t
 
     progress(obj.id, "place")
@@ -338,6 +334,6 @@ def _export(
         report.timings["export"] = time.perf_counter() - t
     if "usd" in options.formats:
         t = time.perf_counter()
-        write_usd(stage / "scene.usda", placed)
+        write_usd(placed, stage / "scene.usda")
         for report in reports:  # one stage for all objects: its time is shared
             report.timings["export"] += (time.perf_counter() - t) / len(reports)

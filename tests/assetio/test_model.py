@@ -127,7 +127,7 @@ def test_non_finite_numbers(kwargs, message):
 def test_non_finite_mesh():
     mesh = trimesh.creation.box()
     mesh.vertices[0, 0] = np.nan
-    with pytest.raises(ModelError, match=r"link 'a'.mesh: mesh has non-finite vertices"):
+    with pytest.raises(ModelError, match=r"link 'a'.mesh: 1 vertices have non-finite coordinates"):
         Link("a", mesh)
 
 

@@ -31,7 +31,7 @@ def stage_path(tmp_path_factory, scene_objects):
     loose = place(
         examples.laptop(), Pose(translation=(3.0, 0.0, 0.3)), id="loose", fixed_base=False
     )
-    return write_usd(tmp_path_factory.mktemp("newton") / "scene.usda", [*scene_objects, loose])
+    return write_usd([*scene_objects, loose], tmp_path_factory.mktemp("newton") / "scene.usda")
 
 
 @pytest.fixture(scope="module")

@@ -17,7 +17,7 @@ def stage_path(tmp_path_factory, scene_objects):
     floating = place(
         examples.laptop(), Pose(translation=(3.0, 0.0, 0.5)), id="loose", fixed_base=False
     )
-    return write_usd(tmp_path_factory.mktemp("usd") / "scene.usda", [*scene_objects, floating])
+    return write_usd([*scene_objects, floating], tmp_path_factory.mktemp("usd") / "scene.usda")
 
 
 def _errors(stage):
@@ -156,10 +156,10 @@ def test_write_is_atomic(tmp_path, monkeypatch):
     target = tmp_path / "scene.usda"
     monkeypatch.setattr(Sdf.Layer, "Export", lambda self, path: False)
     with pytest.raises(Exception, match="USD export failed"):
-        write_usd(target, examples.laptop())
+        write_usd(examples.laptop(), target)
     assert list(tmp_path.iterdir()) == []
 
 
 def test_duplicate_ids_are_rejected(tmp_path):
     with pytest.raises(Exception, match=r"duplicate object ids \['laptop'\]"):
-        write_usd(tmp_path / "s.usda", [examples.laptop(), examples.laptop()])
+        write_usd([examples.laptop(), examples.laptop()], tmp_path / "s.usda")

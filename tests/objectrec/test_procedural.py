@@ -356,7 +356,7 @@ def test_every_category_exports_to_usd_and_a_driven_joint_moves_in_newton(tmp_pa
         name = safe_names([j.name for j in obj.joints], reserved={"root"})[joint.name]
         path = f"/World/Objects/o{k}_{category}/joints/{name}"
         drives[path] = (category, joint, target, (inertia * omega**2, 2 * inertia * omega))
-    usd = write_usd(tmp_path / "categories.usda", placed)
+    usd = write_usd(placed, tmp_path / "categories.usda")
 
     stage = load_newton(usd)
     assert len(stage.bodies) == sum(len(p.object.links) for p in placed)

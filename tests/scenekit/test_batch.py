@@ -6,12 +6,15 @@ import json
 
 import pytest
 
+from assetio.collision import CollisionConfig
 from scenekit import BuildOptions
 from scenekit.batch import build_scenes
 
 from .conftest import write_scene
 
-RIGID = BuildOptions(reconstructor="rigid", decompose=False, formats=("usd",))
+RIGID = BuildOptions(
+    reconstructor="rigid", collision=CollisionConfig(method="hull"), formats=("usd",)
+)
 
 
 @pytest.fixture

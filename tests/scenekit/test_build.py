@@ -11,6 +11,7 @@ import trimesh
 from pxr import Usd, UsdGeom, UsdPhysics
 
 from assetio import examples, read_urdf
+from assetio.collision import CollisionConfig
 from assetio.errors import SceneError
 from assetio.transforms import rotation_from_quat
 from scenekit import BuildOptions, build_scene
@@ -18,7 +19,7 @@ from scenekit.cli import EXIT_INPUT, EXIT_OK, EXIT_PARTIAL, main
 
 from .conftest import POSES, FailingReconstructor, LookupReconstructor, write_scene
 
-FAST = BuildOptions(decompose=False)
+FAST = BuildOptions(collision=CollisionConfig(method="hull"))
 
 
 def _posed_bounds(mesh_path, pose):
@@ -188,7 +189,8 @@ def test_bad_input_is_rejected_whole(tmp_path, capsys, field, value, message):
 def test_unreadable_mesh_and_bad_json(tmp_path):
     path = write_scene(tmp_path / "scene")
     (tmp_path / "scene" / "laptop.obj").write_text("this is not a mesh\n")
-    with pytest.raises(SceneError, match=r"objects\[1\]\.mesh: 'laptop.obj' holds no triangles"):
+    message = r"objects\[1\]\.mesh 'laptop.obj': the mesh has no triangles"
+    with pytest.raises(SceneError, match=message):
         build_scene(path, tmp_path / "out", reconstructor=LookupReconstructor(), options=FAST)
     (tmp_path / "scene" / "scene.json").write_text('{"name": "x", ')
     with pytest.raises(SceneError, match=r"scene\.json: not JSON: line 1"):
@@ -201,3 +203,22 @@ def test_bad_options():
         BuildOptions(formats=("usd", "gltf"))
     with pytest.raises(ValueError, match="device"):
         BuildOptions(device="tpu")
+
+
+@pytest.mark.parametrize("index", [-1, 99])
+def test_a_face_index_outside_the_mesh_is_rejected_whole(tmp_path, capsys, index):
+    path = write_scene(tmp_path / "scene")
+    ply = "\n".join(
+        ["ply", "format ascii 1.0", "element vertex 3", "property float x", "property float y",
+         "property float z", "element face 1", "property list uchar int vertex_indices",
+         "end_header", "0 0 0", "1 0 0", "0 1 0", f"3 0 1 {index}", ""]
+    )  # fmt: skip
+    (tmp_path / "scene" / "bad.ply").write_text(ply)
+    data = json.loads((tmp_path / "scene" / "scene.json").read_text())
+    data["objects"][1]["mesh"] = "bad.ply"
+    (tmp_path / "scene" / "scene.json").write_text(json.dumps(data))
+    out = tmp_path / "out"
+    assert main(["build", path, "-o", str(out), "--reconstructor", "rigid"]) == EXIT_INPUT
+    err = capsys.readouterr().err
+    assert f"objects[1].mesh 'bad.ply': a face refers to vertex {index}, outside" in err
+    assert not out.exists()

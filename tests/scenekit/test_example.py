@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 import trimesh
 
+from assetio.collision import CollisionConfig
 from assetio.scene import load_scene
 from scenekit import BuildOptions, build_scene
 from scenekit.validate import validate_stage
@@ -28,7 +29,9 @@ def built(tmp_path_factory):
     if "monoart" not in available():
         pytest.skip("the articulation network is not installed")
     out = tmp_path_factory.mktemp("kitchen") / "out"
-    report = build_scene(KITCHEN, out, options=BuildOptions(decompose=False))
+    report = build_scene(
+        KITCHEN, out, options=BuildOptions(collision=CollisionConfig(method="hull"))
+    )
     return out, report
 
 

@@ -14,14 +14,14 @@ from pathlib import Path
 
 import pytest
 
-from assetio.collision import _Children
+from assetio.collision import CollisionConfig, _Children
 from scenekit import BuildOptions, build_scene
 from scenekit.cli import EXIT_INPUT, EXIT_OK, main
 from scenekit.output import Interrupted, OutputError, interrupt_signals, staged_output
 
 from .conftest import LookupReconstructor, write_scene
 
-FAST = BuildOptions(decompose=False)
+FAST = BuildOptions(collision=CollisionConfig(method="hull"))
 BUILD = ["build", "--no-collision-decomposition", "--reconstructor", "rigid"]
 
 

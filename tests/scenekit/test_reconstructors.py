@@ -7,6 +7,7 @@ import json
 import pytest
 import torch
 
+from assetio.collision import CollisionConfig
 from objectrec import registry
 from objectrec.registry import DeviceUnavailable, UnknownOption
 from scenekit import BuildOptions, build_scene
@@ -83,7 +84,9 @@ def test_auto_without_the_network_is_rigid_on_the_cpu(monkeypatch, cuda, caplog)
 
 
 def test_build_scene_hands_its_device_to_the_reconstructor(scene_path, tmp_path, cuda):
-    options = BuildOptions(decompose=False, reconstructor="fake", device="cuda")
+    options = BuildOptions(
+        collision=CollisionConfig(method="hull"), reconstructor="fake", device="cuda"
+    )
     report = build_scene(scene_path, tmp_path / "out", options=options)
     assert report.ok and MADE == [{"device": "cuda", "confidence": 0.5}]
     assert json.loads((tmp_path / "out" / "report.json").read_text())["ok"] is True

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import pytest
 
+from assetio.collision import CollisionConfig
 from scenekit import BuildOptions, build_scene
 from scenekit.cli import EXIT_INVALID, EXIT_OK, main
 from scenekit.validate import validate_stage
@@ -19,8 +20,9 @@ def stage(tmp_path_factory):
     from .conftest import write_scene
 
     root = tmp_path_factory.mktemp("validate")
+    options = BuildOptions(collision=CollisionConfig(method="hull"), formats=("usd",))
     build_scene(write_scene(root / "scene"), root / "out", reconstructor=LookupReconstructor(),
-                options=BuildOptions(decompose=False, formats=("usd",)))  # fmt: skip
+                options=options)  # fmt: skip
     return root / "out" / "scene.usda"
 
 

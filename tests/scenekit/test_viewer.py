@@ -12,6 +12,7 @@ import pytest
 from PIL import Image
 
 from assetio import read_urdf
+from assetio.collision import CollisionConfig
 from scenekit import BuildOptions, build_scene
 from scenekit.cli import EXIT_OK, main
 from scenekit.render import object_states, render_object_strip
@@ -29,7 +30,7 @@ def build(tmp_path_factory):
         write_scene(root / "scene"),
         out,
         reconstructor=LookupReconstructor(),
-        options=BuildOptions(decompose=False, previews=True),
+        options=BuildOptions(collision=CollisionConfig(method="hull"), previews=True),
     )
     return out
 
