@@ -14,17 +14,17 @@ import objectrec
 from assetio import JointType, link_meshes
 from objectrec import ReconstructionError, Reconstructor
 from objectrec.model import DEFAULT_CHECKPOINT, ModelConfig, build_model, is_tree, save_checkpoint
-from objectrec.model.reconstructor import (
+from objectrec.model.parts import split_components
+from objectrec.model.predict import (
     MIRROR,
     MirrorConfig,
-    MonoArtReconstructor,
     Prediction,
-    ReconstructorConfig,
     _View,
     match_views,
     merge_mirrored,
-    split_components,
 )
+from objectrec.model.reconstructor import MonoArtReconstructor
+from objectrec.model.settings import ReconstructorConfig
 from objectrec.protocol import CONFIDENCE_KEY, POINT_LABELS_KEY, PREDICTED_CATEGORY_KEY
 from objectrec.registry import UnknownOption
 
@@ -184,7 +184,7 @@ def test_the_mirror_ensemble_comes_with_the_checkpoint(random_net, tmp_path):
 
 
 def test_the_shipped_checkpoint_records_its_settings():
-    from objectrec.model.reconstructor import checkpoint_confidence, checkpoint_mirror
+    from objectrec.model.settings import checkpoint_confidence, checkpoint_mirror
 
     assert 0 < checkpoint_confidence(DEFAULT_CHECKPOINT) <= 0.5
     assert checkpoint_mirror(DEFAULT_CHECKPOINT) is True
@@ -418,7 +418,8 @@ def test_the_mirror_ensemble_does_not_depend_on_the_side(random_net, cabinet):
     prediction (queries in another order): the same masks, types and
     confidences, mirrored pivots and axes (up to sign)."""
     from objectrec.model import load_checkpoint
-    from objectrec.model.reconstructor import predict, sample_surface
+    from objectrec.model.predict import predict
+    from objectrec.model.surface import sample_surface
 
     _, obs = cabinet
     model = load_checkpoint(random_net)
