@@ -101,6 +101,7 @@ def interrupt_signals() -> Iterator[None]:
     finally:
         for s, h in previous.items():
             signal.signal(s, h)
+        _received = None
 
 
 def _own_files(out: Path) -> list[str] | None:

@@ -34,7 +34,8 @@ import json
 import logging
 import os
 import time
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Iterator, Mapping
+from contextlib import contextmanager
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Any
@@ -178,39 +179,39 @@ def build_scene(
     )
     meshes = {obj.id: _load_mesh(scene, k, obj) for k, obj in enumerate(scene.objects)}
 
-    placed, reports = [], []
-    for obj in scene.objects:
-        p, report = _build_object(obj, meshes[obj.id], reconstructor, options, progress)
-        report.source_mesh = str(scene.path(obj.mesh))
-        placed.append(p)
-        reports.append(report)
+    built = [
+        _build_object(obj, meshes[obj.id], scene.path(obj.mesh), reconstructor, options, progress)
+        for obj in scene.objects
+    ]
+    placed = [p for p, _ in built]
+    reports = [r for _, r in built]
 
     with staged_output(out, scene_dir=scene.root, force=force) as staging:
         _export(staging, placed, reports, options, progress)
+        if options.previews:
+            _previews(staging, placed, reports)
+        files = sorted(str(p.relative_to(staging)) for p in staging.rglob("*") if p.is_file())
         report = BuildReport(
             scene=scene.name,
             out=str(out),
             reconstructor=reconstructor.name,
             objects=reports,
             seconds=time.perf_counter() - start,
-            files=[],
+            files=files,
         )
-        _write_report(staging, report)
-        if options.previews:
-            from .render import render_build
-
-            for r, path in zip(reports, render_build(staging), strict=True):
-                r.preview = str(path.relative_to(staging))
-        report.files = sorted(
-            str(p.relative_to(staging)) for p in staging.rglob("*") if p.is_file()
-        )
-        report.files.remove(MANIFEST)
-        _write_report(staging, report)
+        (staging / MANIFEST).write_text(json.dumps(report.to_json(), indent=2) + "\n")
     return report
 
 
-def _write_report(folder: Path, report: BuildReport) -> None:
-    (folder / MANIFEST).write_text(json.dumps(report.to_json(), indent=2) + "\n")
+def _previews(folder: Path, placed: list[Placed], reports: list[ObjectReport]) -> None:
+    """``previews/<id>.png`` per object, rendered from the objects in memory."""
+    from .render import preview_sheet
+
+    (folder / "previews").mkdir()
+    for p, report in zip(placed, reports, strict=True):
+        path = folder / "previews" / f"{p.id}.png"
+        preview_sheet(p.object, p.id).save(path)
+        report.preview = str(path.relative_to(folder))
 
 
 def _load_mesh(scene: Scene, k: int, obj: SceneObject) -> trimesh.Trimesh:
@@ -226,52 +227,69 @@ def _rigid(obj: SceneObject, mesh: trimesh.Trimesh) -> ArticulatedObject:
 def _build_object(
     obj: SceneObject,
     mesh: trimesh.Trimesh,
+    source: Path,
     reconstructor: Reconstructor,
     options: BuildOptions,
     progress: Progress,
 ) -> tuple[Placed, ObjectReport]:
-    report = ObjectReport(id=obj.id, status="rigid", category=obj.category)
-    t = time.perf_counter()
+    timings: dict[str, float] = {}
 
     progress(obj.id, "reconstruct")
-    if obj.articulated is False:
-        result = _rigid(obj, mesh)
-    else:
-        try:
-            result = reconstructor.reconstruct(mesh, category=obj.category)
-        except Exception as e:  # any reconstructor failure leaves the object rigid, reported
-            log.warning("%s: reconstruction failed (%s): exported as one rigid body", obj.id, e)
-            report.status, report.error = "failed", f"{type(e).__name__}: {e}"
-            result = _rigid(obj, mesh)
-        else:
-            if result.movable_joints:
-                report.status = "articulated"
-            elif obj.articulated is True:
-                report.warnings.append("no confident movable part found: exported as rigid")
-    result = replace(result, name=obj.id, category=result.category or obj.category)
-    if obj.physics.density is not None:
-        result = replace(
-            result,
-            links=tuple(
-                replace(link, density=obj.physics.density, inertial=None) for link in result.links
-            ),
-        )
-    report.timings["reconstruct"] = time.perf_counter() - t
+    with _timed(timings, "reconstruct"):
+        result, outcome = _reconstruct(obj, mesh, reconstructor)
+        result = _with_density(result, obj.physics.density)
 
     progress(obj.id, "collision")
-    t = time.perf_counter()
-    result = with_collision(result, options.collision)
-    report.timings["collision"] = time.perf_counter() - t
+    with _timed(timings, "collision"):
+        result = with_collision(result, options.collision)
 
     progress(obj.id, "place")
     placed = place(result, obj.pose.to_pose(), id=obj.id, fixed_base=obj.physics.fixed_base)
-    report.parts, report.joints = _describe(placed)
-    report.pose = {
+    parts, joints = _describe(placed)
+    pose = {
         "rotation": quat_wxyz(placed.transform[:3, :3]).tolist(),
         "translation": placed.transform[:3, 3].tolist(),
         "scale": obj.pose.scale,  # baked into every exported part; the input mesh's scale
     }
+    report = ObjectReport(
+        id=obj.id, category=obj.category, pose=pose, source_mesh=str(source), parts=parts,
+        joints=joints, timings=timings, **outcome,
+    )  # fmt: skip
     return placed, report
+
+
+@contextmanager
+def _timed(timings: dict[str, float], stage: str) -> Iterator[None]:
+    t = time.perf_counter()
+    yield
+    timings[stage] = time.perf_counter() - t
+
+
+def _reconstruct(
+    obj: SceneObject, mesh: trimesh.Trimesh, reconstructor: Reconstructor
+) -> tuple[ArticulatedObject, dict[str, Any]]:
+    """The object jointed (or rigid, as asked or on failure) and its report's
+    ``status``, ``error`` and ``warnings``."""
+    if obj.articulated is False:
+        return _rigid(obj, mesh), {"status": "rigid"}
+    try:
+        result = reconstructor.reconstruct(mesh, category=obj.category)
+    except Exception as e:  # any reconstructor failure leaves the object rigid, reported
+        log.warning("%s: reconstruction failed (%s): exported as one rigid body", obj.id, e)
+        return _rigid(obj, mesh), {"status": "failed", "error": f"{type(e).__name__}: {e}"}
+    result = replace(result, name=obj.id, category=result.category or obj.category)
+    if result.movable_joints:
+        return result, {"status": "articulated"}
+    warnings = ["no confident movable part found: exported as rigid"] if obj.articulated else []
+    return result, {"status": "rigid", "warnings": warnings}
+
+
+def _with_density(obj: ArticulatedObject, density: float | None) -> ArticulatedObject:
+    """``obj`` with every link at ``density`` (kg/m^3), when the scene gives one."""
+    if density is None:
+        return obj
+    links = tuple(replace(link, density=density, inertial=None) for link in obj.links)
+    return replace(obj, links=links)
 
 
 def _describe(placed: Placed) -> tuple[list[dict], list[dict]]:

@@ -12,18 +12,28 @@ import json
 import os
 from pathlib import Path
 
-from assetio import read_urdf
+from assetio import ArticulatedObject, read_urdf
 from assetio.render import object_states, part_colors, render_object_strip
 
-__all__ = ["object_states", "part_colors", "render_build", "render_object_strip"]
+__all__ = ["object_states", "part_colors", "preview_sheet", "render_build", "render_object_strip"]
+
+
+def preview_sheet(obj: ArticulatedObject, title: str, states: int = 6, size: int = 240):
+    """A PIL image: ``obj`` at ``states`` states side by side, under a line naming its joints."""
+    from PIL import Image, ImageDraw
+
+    strip, _ = render_object_strip(obj, states, size)
+    sheet = Image.new("RGB", (strip.shape[1], strip.shape[0] + 20), "white")
+    sheet.paste(Image.fromarray(strip), (0, 20))
+    moving = ", ".join(f"{j.name} ({j.type})" for j in obj.movable_joints) or "rigid"
+    ImageDraw.Draw(sheet).text((4, 4), f"{title}: {moving}", fill=(0, 0, 0))
+    return sheet
 
 
 def render_build(
     out: str | os.PathLike, object_id: str | None = None, states: int = 6, size: int = 240
 ) -> list[Path]:
     """Write ``out/previews/<id>.png`` per object of a build (or one); link them in the report."""
-    from PIL import Image, ImageDraw
-
     out = Path(out)
     report_path = out / "report.json"
     report = json.loads(report_path.read_text())
@@ -36,14 +46,8 @@ def render_build(
         if object_id is not None and entry["id"] != object_id:
             continue
         urdf = out / "objects" / entry["id"] / "urdf" / f"{entry['id']}.urdf"
-        obj = read_urdf(urdf)
-        strip, _ = render_object_strip(obj, states, size)
-        sheet = Image.new("RGB", (strip.shape[1], strip.shape[0] + 20), "white")
-        sheet.paste(Image.fromarray(strip), (0, 20))
-        moving = ", ".join(f"{j.name} ({j.type})" for j in obj.movable_joints) or "rigid"
-        ImageDraw.Draw(sheet).text((4, 4), f"{entry['id']}: {moving}", fill=(0, 0, 0))
         path = out / "previews" / f"{entry['id']}.png"
-        sheet.save(path)
+        preview_sheet(read_urdf(urdf), entry["id"], states, size).save(path)
         entry["preview"] = str(path.relative_to(out))
         written.append(path)
     files = report.setdefault("files", [])  # the build's own files, which a rebuild replaces
