@@ -28,6 +28,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..data.targets import JOINT_TYPES as _TYPES
 from .metrics import MISSED
 from .runner import ObjectResult
 
@@ -36,7 +37,6 @@ __all__ = ["METRICS", "PAPER_7", "summarize", "table_markdown", "write_report"]
 METRICS = ("cd", "fscore", "type_acc", "axis_err", "pivot_err", "miou")
 _EXTRA = ("type_acc_matched", "axis_err_matched", "pivot_err_matched")
 _COUNTS = ("n_gt_parts", "n_pred_parts", "n_matched", "n_missed", "n_spurious", "n_unobserved")
-_TYPES = ("fixed", "revolute", "prismatic", "continuous")
 
 PAPER_7 = (
     "StorageFurniture",

@@ -5,6 +5,7 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass, fields
 from typing import Any
 
+from ..data.targets import JOINT_TYPES
 from .vocab import CATEGORIES, PART_CLASSES
 
 __all__ = ["ModelConfig"]
@@ -68,8 +69,10 @@ class ModelConfig:
     """N_c semantic part classes of the part-class head."""
     categories: tuple[str, ...] = CATEGORIES
     """Object categories of the auxiliary category head."""
-    joint_types: tuple[str, ...] = ("fixed", "revolute", "prismatic", "continuous")
-    """Joint types of the type head, in :data:`objectrec.data.targets.JOINT_TYPES` order."""
+    joint_types: tuple[str, ...] = JOINT_TYPES
+    """Joint types of the type head: :data:`objectrec.data.targets.JOINT_TYPES`
+    (``assetio.JointType`` order). Recorded in a checkpoint's ``config.json``
+    and checked against that order when it is read."""
     points: int = 8192
     """M, surface points the reconstructor samples per object [100k]."""
     crease_share: float = 0.5
@@ -79,6 +82,11 @@ class ModelConfig:
     ``objectrec train`` copies here. 0: by area alone (the paper's sampling)."""
 
     def __post_init__(self) -> None:
+        if tuple(self.joint_types) != JOINT_TYPES:
+            raise ValueError(
+                f"ModelConfig.joint_types: must be {list(JOINT_TYPES)} (assetio.JointType "
+                f"order, which the type head indexes), got {list(self.joint_types)}"
+            )
         if self.local_k < 0 or self.local_width <= 0:
             raise ValueError("ModelConfig: local_k must be >= 0 and local_width > 0")
         if self.position_bands < 0:

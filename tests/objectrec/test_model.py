@@ -3,12 +3,15 @@
 from __future__ import annotations
 
 import itertools
+import json
 
 import numpy as np
 import pytest
 import torch
 
+from assetio import JointType
 from objectrec.model import (
+    DEFAULT_CHECKPOINT,
     PART_CLASSES,
     CheckpointError,
     ModelConfig,
@@ -287,4 +290,17 @@ def test_checkpoint_errors(tmp_path):
         load_checkpoint(tmp_path)
     (tmp_path / "config.json").write_text('{"model": {"grid": 16}}')
     with pytest.raises(CheckpointError, match=r"model\.safetensors: no such file"):
+        load_checkpoint(tmp_path)
+
+
+def test_joint_types_are_one_order(tmp_path):
+    """The shipped config.json records assetio.JointType's order; another order is refused."""
+    shipped = json.loads((DEFAULT_CHECKPOINT / "config.json").read_text())["model"]
+    assert shipped["joint_types"] == [t.value for t in JointType]
+    assert ModelConfig().joint_types == tuple(t.value for t in JointType)
+    (tmp_path / "config.json").write_text(
+        '{"model": {"joint_types": ["fixed", "prismatic", "revolute", "continuous"]}}'
+    )
+    message = r"config\.json: bad model config \(ModelConfig\.joint_types: must be \['fixed', 'rev"
+    with pytest.raises(CheckpointError, match=message):
         load_checkpoint(tmp_path)

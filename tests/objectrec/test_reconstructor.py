@@ -318,7 +318,7 @@ def test_shipped_network_recovers_the_parts():
 
 # --- the mirror ensemble -----------------------------------------------------------
 
-ANGULAR = np.array([False, True, False, True])  # fixed, revolute, prismatic, continuous
+ANGULAR = np.array([JointType(t).angular for t in JOINT_TYPES])
 
 
 def _random_view(rng, Q=5, M=40, T=4, C=3, K=2):
