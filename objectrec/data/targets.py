@@ -15,15 +15,19 @@ import numpy as np
 
 from assetio import ArticulatedObject, JointType, forward_kinematics
 
-__all__ = ["JOINT_TYPES", "PartTargets", "part_targets"]
+__all__ = ["JOINT_TYPES", "LinkTargets", "part_targets"]
 
 JOINT_TYPES: tuple[str, ...] = tuple(t.value for t in JointType)
 """Joint type codes: the index of ``JointType.value`` in this tuple (0 = fixed)."""
 
 
 @dataclass(frozen=True, eq=False)
-class PartTargets:
-    """What the network should predict for each of the P parts.
+class LinkTargets:
+    """What the network should predict for each of the P parts, one per link.
+
+    These are the links as a shard stores them (its ``part_*`` arrays);
+    training merges links joined by fixed joints into rigid parts, its
+    :class:`objectrec.train.targets.PartTargets`.
 
     Attributes:
         names: (P,) link names.
@@ -48,8 +52,8 @@ class PartTargets:
     limits: np.ndarray
 
 
-def part_targets(obj: ArticulatedObject, transform: np.ndarray | None = None) -> PartTargets:
-    """The :class:`PartTargets` of ``obj`` at rest, mapped by ``transform`` (4, 4)."""
+def part_targets(obj: ArticulatedObject, transform: np.ndarray | None = None) -> LinkTargets:
+    """The :class:`LinkTargets` of ``obj`` at rest, mapped by ``transform`` (4, 4)."""
     T = np.eye(4) if transform is None else np.asarray(transform, dtype=float)
     scale = float(np.cbrt(np.linalg.det(T[:3, :3])))
     R = T[:3, :3] / scale
@@ -71,7 +75,7 @@ def part_targets(obj: ArticulatedObject, transform: np.ndarray | None = None) ->
         if joint.limits is not None:
             factor = scale if joint.type is JointType.PRISMATIC else 1.0
             limits[k] = np.asarray(joint.limits) * factor
-    return PartTargets(
+    return LinkTargets(
         names=tuple(link.name for link in obj.links),
         labels=tuple(link.label or "" for link in obj.links),
         parent=parent,
