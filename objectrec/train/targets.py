@@ -17,9 +17,14 @@ import numpy as np
 import torch
 from torch.utils.data import Dataset
 
+from assetio import JointType
+from objectrec.data.targets import JOINT_TYPES
+
 __all__ = ["Batch", "PartTargets", "TrainingSet", "collate_parts", "flip_x", "rigid_parts"]
 
-_FIXED, _REVOLUTE, _PRISMATIC, _CONTINUOUS = range(4)
+_FIXED, _REVOLUTE, _CONTINUOUS = (
+    JOINT_TYPES.index(t) for t in (JointType.FIXED, JointType.REVOLUTE, JointType.CONTINUOUS)
+)
 
 
 @dataclass(frozen=True, eq=False)
