@@ -30,6 +30,8 @@ from scipy.spatial import cKDTree
 
 from assetio import ArticulatedObject, forward_kinematics
 
+from ..protocol import POINT_LABELS_KEY
+
 __all__ = [
     "POINT_LABELS_KEY",
     "LabelError",
@@ -38,8 +40,6 @@ __all__ = [
     "match_parts",
     "predicted_point_links",
 ]
-
-POINT_LABELS_KEY = "point_labels"
 
 
 class LabelError(ValueError):
