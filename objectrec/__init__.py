@@ -12,9 +12,10 @@ Reconstructors by name, with a device and options, come from
 ``MonoArtReconstructor`` is first used.
 """
 
+from .errors import ObjectrecError
 from .protocol import ReconstructionError, Reconstructor
 
-__all__ = ["MonoArtReconstructor", "ReconstructionError", "Reconstructor"]
+__all__ = ["MonoArtReconstructor", "ObjectrecError", "ReconstructionError", "Reconstructor"]
 
 
 def __getattr__(name: str):

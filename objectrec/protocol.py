@@ -21,6 +21,8 @@ import trimesh
 
 from assetio import ArticulatedObject
 
+from .errors import ObjectrecError
+
 __all__ = [
     "CONFIDENCE_KEY",
     "POINT_LABELS_KEY",
@@ -58,7 +60,7 @@ class ResultMetadata(TypedDict, total=False):
     predicted_category: str
 
 
-class ReconstructionError(Exception):
+class ReconstructionError(ObjectrecError):
     """A mesh cannot be reconstructed; the message says what is wrong with it."""
 
 

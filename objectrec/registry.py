@@ -31,6 +31,7 @@ import json
 from collections.abc import Callable, Iterable
 from importlib.metadata import entry_points
 
+from .errors import ObjectrecError
 from .protocol import Reconstructor
 
 __all__ = [
@@ -58,7 +59,7 @@ _FACTORIES: dict[str, Factory | str] = {
 """Built-ins (as ``module:attr``, imported when first made) and registered factories."""
 
 
-class RegistryError(ValueError):
+class RegistryError(ObjectrecError, ValueError):
     """A reconstructor cannot be made as asked; the message says which and why."""
 
 

@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+from ..errors import ObjectrecError
+
 __all__ = ["DataError", "PartNetError", "ShardError"]
 
 
-class DataError(Exception):
+class DataError(ObjectrecError):
     """Base class of every error raised by :mod:`objectrec.data`."""
 
 

@@ -37,6 +37,7 @@ from pathlib import Path
 
 from assetio import ArticulatedObject
 
+from ..errors import ObjectrecError
 from .samples import DEFAULT_OBSERVATION_POINTS, EvalSample, observe
 
 __all__ = ["Dataset", "DatasetError", "open_dataset"]
@@ -44,7 +45,7 @@ __all__ = ["Dataset", "DatasetError", "open_dataset"]
 log = logging.getLogger(__name__)
 
 
-class DatasetError(ValueError):
+class DatasetError(ObjectrecError, ValueError):
     """A dataset spec names nothing that can be loaded."""
 
 

@@ -30,6 +30,7 @@ from scipy.spatial import cKDTree
 
 from assetio import ArticulatedObject, forward_kinematics
 
+from ..errors import ObjectrecError
 from ..protocol import POINT_LABELS_KEY
 
 __all__ = [
@@ -42,7 +43,7 @@ __all__ = [
 ]
 
 
-class LabelError(ValueError):
+class LabelError(ObjectrecError, ValueError):
     """A reconstructor's explicit point labelling is malformed."""
 
 

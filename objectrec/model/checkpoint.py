@@ -16,6 +16,7 @@ from typing import Any
 import torch
 from safetensors.torch import load_file, save_file
 
+from ..errors import ObjectrecError
 from .config import ModelConfig
 from .network import MonoArtNet, build_model
 
@@ -28,7 +29,7 @@ DEFAULT_CHECKPOINT = Path(__file__).resolve().parent.parent / "weights"
 """The trained checkpoint shipped with the package (``objectrec/weights``)."""
 
 
-class CheckpointError(Exception):
+class CheckpointError(ObjectrecError):
     """A checkpoint folder is missing, incomplete or does not fit the model."""
 
 

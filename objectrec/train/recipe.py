@@ -20,6 +20,7 @@ from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import Any
 
+from objectrec.errors import ObjectrecError
 from objectrec.model.config import ModelConfig
 
 from .config import TrainConfig
@@ -34,7 +35,7 @@ _RUN_FIELDS = ("data", "out")
 """TrainConfig fields that name a run's folders, not part of a recipe."""
 
 
-class RecipeError(ValueError):
+class RecipeError(ObjectrecError, ValueError):
     """A recipe is missing or does not describe a network."""
 
 
