@@ -26,7 +26,7 @@ import numpy as np
 from .collision import collision_pieces, overlapping_pairs
 from .colors import link_color
 from .meshio import save_obj
-from .model import ArticulatedObject, JointType
+from .model import ArticulatedObject, JointType, Link
 from .naming import safe_names
 from .placement import Placed
 from .transforms import quat_wxyz
@@ -52,10 +52,26 @@ def write_mjcf(
         placed = Placed(placed.name, placed, np.eye(4))
     obj = placed.object
     path = Path(path)
-    (path.parent / "meshes").mkdir(parents=True, exist_ok=True)
+    meshes = path.parent / "meshes"
+    meshes.mkdir(parents=True, exist_ok=True)
     names = safe_names([link.name for link in obj.links])
 
-    model = ET.Element("mujoco", model=obj.name)
+    model, asset, world = _skeleton(obj.name, timestep, ground)
+    _add_body(world, asset, placed, names, meshes, obj.root.name, placed.transform, 0)
+    _exclude_contacts(model, obj, names)
+
+    ET.indent(model)
+    tmp = path.with_name(f".{path.name}.tmp")
+    ET.ElementTree(model).write(tmp, encoding="utf-8")
+    os.replace(tmp, path)
+    return path
+
+
+def _skeleton(
+    name: str, timestep: float, ground: bool
+) -> tuple[ET.Element, ET.Element, ET.Element]:
+    """The ``<mujoco>`` element with compiler, options and defaults: (it, its asset, its world)."""
+    model = ET.Element("mujoco", model=name)
     ET.SubElement(
         model,
         "compiler",
@@ -71,83 +87,101 @@ def write_mjcf(
     world = ET.SubElement(model, "worldbody")
     if ground:
         ET.SubElement(world, "geom", name="ground", type="plane", size="10 10 0.1")
+    return model, asset, world
 
-    def add_meshes(body: ET.Element, link, index: int) -> None:
-        stem = names[link.name]
-        if link.mesh is not None:
-            save_obj(link.mesh, path.parent / "meshes" / f"{stem}_visual.obj")
-            ET.SubElement(
-                asset, "mesh", name=f"{stem}_visual", file=f"{stem}_visual.obj", inertia="shell"
-            )
-            rgb = link_color(link, index)
-            ET.SubElement(
-                body,
-                "geom",
-                name=f"{stem}_visual",
-                type="mesh",
-                mesh=f"{stem}_visual",
-                contype="0",
-                conaffinity="0",
-                group="2",
-                mass="0",
-                rgba=_vec((*rgb, 1)),
-            )
-        for k, piece in enumerate(collision_pieces(link)):
-            save_obj(piece, path.parent / "meshes" / f"{stem}_collision_{k}.obj")
-            ET.SubElement(
-                asset,
-                "mesh",
-                name=f"{stem}_collision_{k}",
-                file=f"{stem}_collision_{k}.obj",
-                inertia="shell",
-            )
-            ET.SubElement(
-                body,
-                "geom",
-                name=f"{stem}_collision_{k}",
-                type="mesh",
-                mesh=f"{stem}_collision_{k}",
-                group="3",
-                mass="0",
-                rgba="0.5 0.5 0.5 0.3",
-            )
 
-    def add_body(parent: ET.Element, link_name: str, T: np.ndarray, index: int) -> None:
-        link = obj.link(link_name)
-        body = ET.SubElement(
-            parent,
-            "body",
-            name=names[link_name],
-            pos=_vec(T[:3, 3]),
-            quat=_vec(quat_wxyz(T[:3, :3])),
+def _add_body(
+    parent: ET.Element,
+    asset: ET.Element,
+    placed: Placed,
+    names: dict[str, str],
+    meshes: Path,
+    link_name: str,
+    T: np.ndarray,
+    index: int,
+) -> None:
+    """Add ``link_name``'s body at ``T`` under ``parent``, then its children's, depth first."""
+    obj = placed.object
+    link = obj.link(link_name)
+    body = ET.SubElement(
+        parent,
+        "body",
+        name=names[link_name],
+        pos=_vec(T[:3, 3]),
+        quat=_vec(quat_wxyz(T[:3, :3])),
+    )
+    joint = obj.parent_joint(link_name)
+    if joint is None and not placed.fixed_base:
+        ET.SubElement(body, "freejoint", name=f"{names[link_name]}_free")
+    if joint is not None and joint.type is not JointType.FIXED:
+        kind = "slide" if joint.type is JointType.PRISMATIC else "hinge"
+        attrs = {
+            "name": joint.name,
+            "type": kind,
+            "axis": _vec(joint.axis),
+            "damping": repr(_DAMPING[kind]),
+        }
+        if joint.limits is not None:
+            attrs["range"] = _vec(joint.limits)
+        ET.SubElement(body, "joint", **attrs)
+    inertial = link.mass_properties
+    ET.SubElement(
+        body,
+        "inertial",
+        pos=_vec(inertial.com),
+        mass=repr(inertial.mass),
+        fullinertia=_vec(inertial.inertia[[0, 1, 2, 0, 0, 1], [0, 1, 2, 1, 2, 2]]),
+    )
+    _add_meshes(body, asset, link, names[link.name], index, meshes)
+    for k, child in enumerate(j for j in obj.ordered_joints if j.parent == link_name):
+        _add_body(body, asset, placed, names, meshes, child.child, child.origin, index + k + 1)
+
+
+def _add_meshes(
+    body: ET.Element, asset: ET.Element, link: Link, stem: str, index: int, meshes: Path
+) -> None:
+    """Save ``link``'s visual and collision meshes to ``meshes`` and add their geoms to ``body``."""
+    if link.mesh is not None:
+        save_obj(link.mesh, meshes / f"{stem}_visual.obj")
+        ET.SubElement(
+            asset, "mesh", name=f"{stem}_visual", file=f"{stem}_visual.obj", inertia="shell"
         )
-        joint = obj.parent_joint(link_name)
-        if joint is None and not placed.fixed_base:
-            ET.SubElement(body, "freejoint", name=f"{names[link_name]}_free")
-        if joint is not None and joint.type is not JointType.FIXED:
-            kind = "slide" if joint.type is JointType.PRISMATIC else "hinge"
-            attrs = {
-                "name": joint.name,
-                "type": kind,
-                "axis": _vec(joint.axis),
-                "damping": repr(_DAMPING[kind]),
-            }
-            if joint.limits is not None:
-                attrs["range"] = _vec(joint.limits)
-            ET.SubElement(body, "joint", **attrs)
-        inertial = link.mass_properties
+        rgb = link_color(link, index)
         ET.SubElement(
             body,
-            "inertial",
-            pos=_vec(inertial.com),
-            mass=repr(inertial.mass),
-            fullinertia=_vec(inertial.inertia[[0, 1, 2, 0, 0, 1], [0, 1, 2, 1, 2, 2]]),
+            "geom",
+            name=f"{stem}_visual",
+            type="mesh",
+            mesh=f"{stem}_visual",
+            contype="0",
+            conaffinity="0",
+            group="2",
+            mass="0",
+            rgba=_vec((*rgb, 1)),
         )
-        add_meshes(body, link, index)
-        for k, child in enumerate(j for j in obj.ordered_joints if j.parent == link_name):
-            add_body(body, child.child, child.origin, index + k + 1)
+    for k, piece in enumerate(collision_pieces(link)):
+        save_obj(piece, meshes / f"{stem}_collision_{k}.obj")
+        ET.SubElement(
+            asset,
+            "mesh",
+            name=f"{stem}_collision_{k}",
+            file=f"{stem}_collision_{k}.obj",
+            inertia="shell",
+        )
+        ET.SubElement(
+            body,
+            "geom",
+            name=f"{stem}_collision_{k}",
+            type="mesh",
+            mesh=f"{stem}_collision_{k}",
+            group="3",
+            mass="0",
+            rgba="0.5 0.5 0.5 0.3",
+        )
 
-    add_body(world, obj.root.name, placed.transform, 0)
+
+def _exclude_contacts(model: ET.Element, obj: ArticulatedObject, names: dict[str, str]) -> None:
+    """Exclude jointed link pairs and pairs whose collision shapes overlap at rest."""
     # MuJoCo filters parent-child contacts except where the parent is welded to the world,
     # which is every fixed-base object's root: exclude jointed pairs explicitly.
     pairs = [(j.parent, j.child) for j in obj.joints] + overlapping_pairs(obj)
@@ -155,9 +189,3 @@ def write_mjcf(
         contact = ET.SubElement(model, "contact")
         for a, b in pairs:
             ET.SubElement(contact, "exclude", body1=names[a], body2=names[b])
-
-    ET.indent(model)
-    tmp = path.with_name(f".{path.name}.tmp")
-    ET.ElementTree(model).write(tmp, encoding="utf-8")
-    os.replace(tmp, path)
-    return path
