@@ -6,6 +6,8 @@ dataset with :func:`evaluate_dataset`, and write the run's files with
 ``objectrec eval`` wraps them all (docs/eval.md).
 """
 
+from objectrec.registry import available, create, register
+
 from .baselines import FrontPanelBaseline, OracleBaseline, RigidBaseline
 from .datasets import Dataset, DatasetError, make_sample, open_dataset
 from .geometry import chamfer_fscore, geometry_scores, motion_states
@@ -13,7 +15,6 @@ from .kinematic import axis_error, line_distance
 from .matching import POINT_LABELS_KEY, LabelError, Matching, iou_matrix, match_parts
 from .metrics import EvalConfig, ObjectMetrics, PartScore, evaluate_object
 from .parts import Part, object_parts
-from .registry import available, create, register
 from .report import summarize, write_report
 from .runner import ObjectResult, evaluate_dataset, evaluate_sample
 from .samples import EvalSample, observe

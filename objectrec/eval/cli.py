@@ -5,7 +5,11 @@
 
 writes ``metrics.json``, ``table.md``, ``objects.csv``, ``categories.png`` and
 ``errors.png`` under ``--out``, and with ``--worst N`` pictures of the N worst
-objects under ``--out/worst/`` (see docs/eval.md).
+objects under ``--out/worst/`` (see docs/eval.md). ``--mesher NAME`` and
+``--yaw DEG|random`` say how each object is observed; ``--grid`` runs every
+mesher at every yaw of :data:`.grid.GRID_YAWS`, each cell's files in its own
+sub-folder, and writes ``robustness.md``, ``robustness.json`` and
+``robustness.png`` under ``--out``.
 """
 
 from __future__ import annotations
@@ -17,8 +21,10 @@ import time
 from pathlib import Path
 
 from objectrec import registry
+from objectrec.data.meshers import MESHERS
 
-from .datasets import DatasetError, open_dataset
+from .datasets import DatasetError, open_dataset, parse_yaw
+from .grid import GRID_YAWS, cell_dir, cell_figures, write_grid
 from .metrics import EvalConfig
 from .report import write_report
 from .runner import evaluate_dataset
@@ -70,9 +76,27 @@ def _parser() -> argparse.ArgumentParser:
         help="labelled observation points per object (part masks)",
     )
     p.add_argument(
-        "--plain",
+        "--mesher",
+        choices=tuple(MESHERS),
+        default=None,
+        help="how each object is observed (default fused; see docs/eval.md)",
+    )
+    p.add_argument(
+        "--plain", action="store_true", help="alias of --mesher plain (the true link surfaces)"
+    )
+    p.add_argument(
+        "--yaw",
+        type=_yaw,
+        default=0.0,
+        metavar="DEG|random",
+        help="turn each object (truth and observation) by DEG about +Z through its bbox "
+        "centre; random: a seeded uniform yaw per object (default 0)",
+    )
+    p.add_argument(
+        "--grid",
         action="store_true",
-        help="observe the true link surfaces instead of the fused single surface",
+        help="every mesher at yaws 0, 90, 180, 270: robustness.md/.json/.png under --out, "
+        "each cell's run in <out>/<mesher>_yaw<deg>/",
     )
     p.add_argument("--no-merge-fixed", action="store_true", help="score every link as a part")
     p.add_argument("--seed", type=int, default=0, help="seed of every sampling")
@@ -87,6 +111,13 @@ def _parser() -> argparse.ArgumentParser:
     )
     p.add_argument("-v", "--verbose", action="count", default=0)
     return p
+
+
+def _yaw(text: str) -> float | str:
+    try:
+        return parse_yaw(text)
+    except ValueError as e:
+        raise argparse.ArgumentTypeError(str(e)) from None
 
 
 def _held_out_variants():
@@ -113,29 +144,65 @@ def main(argv: list[str]) -> int:
     if args.worst < 0:
         sys.stderr.write(f"objectrec eval: --worst {args.worst}: expected N >= 0\n")
         return 2
-    try:
-        dataset = open_dataset(
-            args.dataset,
-            per_category=args.per_category,
-            fused=not args.plain,
-            points=args.obs_points,
-            seed=args.seed,
-        ).head(args.limit)
-    except DatasetError as e:
-        sys.stderr.write(f"objectrec eval: {e}\n")
+    if args.plain and args.mesher not in (None, "plain"):
+        sys.stderr.write(f"objectrec eval: --plain and --mesher {args.mesher} disagree\n")
         return 2
-    if len(dataset) == 0:
-        sys.stderr.write(f"objectrec eval: {args.dataset}: no objects\n")
+    mesher = "plain" if args.plain else (args.mesher or "fused")
+    if args.grid and (args.mesher or args.plain or args.yaw != 0.0):
+        sys.stderr.write(
+            "objectrec eval: --grid runs every mesher and yaw: drop --mesher, --plain and --yaw\n"
+        )
         return 2
+    cells = [(m, y) for m in MESHERS for y in GRID_YAWS] if args.grid else [(mesher, args.yaw)]
     config = EvalConfig(
         n_states=args.states,
         points=args.points,
         merge_fixed=not args.no_merge_fixed,
         seed=args.seed,
     )
+    figures = []
+    t0 = time.perf_counter()
+    for mesher, yaw in cells:
+        out = args.out / cell_dir(mesher, yaw) if args.grid else args.out
+        try:
+            dataset = open_dataset(
+                args.dataset,
+                per_category=args.per_category,
+                mesher=mesher,
+                yaw=yaw,
+                points=args.obs_points,
+                seed=args.seed,
+            ).head(args.limit)
+        except DatasetError as e:
+            sys.stderr.write(f"objectrec eval: {e}\n")
+            return 2
+        if len(dataset) == 0:
+            sys.stderr.write(f"objectrec eval: {args.dataset}: no objects\n")
+            return 2
+        summary = _run(reconstructor, dataset, config, args, out, options)
+        figures.append(cell_figures(mesher, yaw, summary["overall"]))
+    if args.grid:
+        meta = {
+            "reconstructor": reconstructor.name,
+            "reconstructor_spec": args.reconstructor,
+            "reconstructor_options": options,
+            "dataset": args.dataset,
+            "wall_seconds": time.perf_counter() - t0,
+        }
+        title = f"{reconstructor.name} on {args.dataset}"
+        write_grid(args.out, figures, meta=meta, title=title)
+        sys.stdout.write(
+            f"grid: {len(figures)} cells in {meta['wall_seconds']:.1f} s; wrote "
+            f"{args.out}/robustness.md, robustness.json, robustness.png\n"
+        )
+    return 1 if all(f["failed"] == f["objects"] for f in figures) else 0
 
+
+def _run(reconstructor, dataset, config: EvalConfig, args, out: Path, options: dict) -> dict:
+    """One evaluation with a progress bar, its files written under ``out``; the summary."""
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TimeRemainingColumn
 
+    what = f"{args.dataset} ({dataset.mesher}, yaw {dataset.yaw})"
     t0 = time.perf_counter()
     with Progress(
         "[progress.description]{task.description}",
@@ -144,7 +211,7 @@ def main(argv: list[str]) -> int:
         TimeRemainingColumn(),
         transient=False,
     ) as bar:
-        task = bar.add_task(f"{reconstructor.name} on {args.dataset}", total=len(dataset))
+        task = bar.add_task(f"{reconstructor.name} on {what}", total=len(dataset))
 
         def progress(done: int, total: int, result) -> None:
             bar.update(task, completed=done, description=f"{reconstructor.name}: {result.name}")
@@ -158,7 +225,7 @@ def main(argv: list[str]) -> int:
             keep_worst=args.worst,
         )
     wall = time.perf_counter() - t0
-    worst = write_worst_cases(args.out, results)
+    worst = write_worst_cases(out, results)
     meta = {
         "reconstructor": reconstructor.name,
         "reconstructor_spec": args.reconstructor,
@@ -167,24 +234,25 @@ def main(argv: list[str]) -> int:
         "objects": len(dataset),
         "workers": args.workers,
         "wall_seconds": wall,
-        "observation": "plain" if args.plain else "fused",
+        "observation": dataset.mesher,
+        "yaw": dataset.yaw,
         "observation_points": args.obs_points,
         "config": {k: getattr(config, k) for k in config.__dataclass_fields__},
         "worst": worst,
     }
     summary = write_report(
-        args.out,
+        out,
         results,
         meta=meta,
-        title=f"{reconstructor.name} on {args.dataset}",
+        title=f"{reconstructor.name} on {what}",
         held_out=_held_out_variants(),
     )
     o = summary["overall"]
     sys.stdout.write(
-        f"{reconstructor.name} on {args.dataset}: {o['objects']} objects ({o['failed']} failed) "
+        f"{reconstructor.name} on {what}: {o['objects']} objects ({o['failed']} failed) "
         f"in {wall:.1f} s; CD {o['cd']:.4f}, F {o['fscore']:.3f}, type acc "
         f"{o['type_acc']:.3f}, axis {o['axis_err']:.3f} rad, pivot {o['pivot_err']:.3f}, "
-        f"mIoU {o['miou']:.3f}\nwrote {args.out}/metrics.json, table.md, objects.csv, "
+        f"mIoU {o['miou']:.3f}\nwrote {out}/metrics.json, table.md, objects.csv, "
         "categories.png, errors.png" + (f", worst/ ({len(worst)} images)" if worst else "") + "\n"
     )
-    return 1 if o["failed"] == o["objects"] else 0
+    return summary

@@ -20,10 +20,12 @@ spec                       objects
 
 A dataset is a small, picklable sequence of *keys*; ``load(i)`` builds the
 :class:`~.samples.EvalSample` (so worker processes build their own). Each true
-object is observed the way the reconstructor will see it: the data package's
-fused single surface (:func:`objectrec.data.observation.observe`) when
-``fused=True`` and available, else :func:`.samples.observe`'s plain surface.
-The ground truth is mapped into the observation's frame.
+object is first turned by ``yaw`` degrees about +Z through its bbox centre
+(``"random"``: a uniform yaw per object, seeded by its observation seed),
+then observed by the named mesher of :mod:`objectrec.data.meshers`
+(``fused``, the training fuser's single surface, by default; ``plain``, the
+true link surfaces; ``mc``, ``coarse``, ``noisy``). The ground truth, turned
+with it, is mapped into the observation's frame.
 """
 
 from __future__ import annotations
@@ -35,12 +37,16 @@ import logging
 from collections.abc import Callable
 from pathlib import Path
 
+import numpy as np
+
 from assetio import ArticulatedObject
+from objectrec.data.meshers import MESHERS, turn
+from objectrec.data.observation import ObservationConfig, transform_object
 
 from ..errors import ObjectrecError
-from .samples import DEFAULT_OBSERVATION_POINTS, EvalSample, observe
+from .samples import DEFAULT_OBSERVATION_POINTS, EvalSample
 
-__all__ = ["Dataset", "DatasetError", "open_dataset"]
+__all__ = ["Dataset", "DatasetError", "open_dataset", "parse_yaw"]
 
 log = logging.getLogger(__name__)
 
@@ -59,16 +65,19 @@ class Dataset:
             loader_args is what ``loader`` needs to build the object, obs_seed
             seeds its observation (``seed`` is added).
         loader: module-level function ``loader(*loader_args) -> ArticulatedObject``.
-        fused: observe through the data package's fused surface when available.
+        mesher: the name in :data:`objectrec.data.meshers.MESHERS` each object is observed with.
+        yaw: degrees about +Z each object is turned by before it is observed,
+            or ``"random"`` (uniform in [0, 360) per object, seeded).
         points: labelled observation points per object.
         seed: added to every object's observation seed.
-        observation: other ``ObservationConfig`` fields for the fused observation.
+        observation: other ``ObservationConfig`` fields for the observation.
     """
 
     name: str
     keys: tuple[tuple[str, str | None, tuple, int], ...]
     loader: Callable[..., ArticulatedObject]
-    fused: bool = True
+    mesher: str = "fused"
+    yaw: float | str = 0.0
     points: int = DEFAULT_OBSERVATION_POINTS
     seed: int = 0
     observation: tuple[tuple[str, object], ...] = ()
@@ -85,11 +94,15 @@ class Dataset:
     def load(self, i: int) -> EvalSample:
         name, category, args, obs_seed = self.keys[i]
         obj = self.loader(*args)
+        yaw = self.yaw
+        if yaw == "random":
+            yaw = float(np.random.default_rng([self.seed + obs_seed, 28]).uniform(0.0, 360.0))
         return make_sample(
             obj,
             name=name,
             category=category,
-            fused=self.fused,
+            mesher=self.mesher,
+            yaw=float(yaw),
             points=self.points,
             seed=self.seed + obs_seed,
             observation=dict(self.observation),
@@ -101,34 +114,35 @@ def make_sample(
     *,
     name: str,
     category: str | None,
-    fused: bool = True,
+    mesher: str = "fused",
+    yaw: float = 0.0,
     points: int = DEFAULT_OBSERVATION_POINTS,
     seed: int = 0,
     observation: dict | None = None,
 ) -> EvalSample:
-    """The :class:`EvalSample` of ``obj``, observed as described in the module doc."""
-    if fused:
-        try:
-            from objectrec.data.observation import ObservationConfig, transform_object
-            from objectrec.data.observation import observe as fused_observe
-        except ImportError as e:
-            log.warning("fused observation unavailable (%s); using the plain surface", e)
-        else:
-            # the points score the masks, so they are drawn by area whatever the
-            # shards were sampled with (the reconstructor samples its own)
-            settings = {**(observation or {}), "points": points, "crease_share": 0.0}
-            config = ObservationConfig(**settings)
-            obs = fused_observe(obj, config, seed=seed)
-            return EvalSample(
-                name=name,
-                category=category,
-                gt=transform_object(obj, obs.transform),
-                mesh=obs.mesh,
-                points=obs.points,
-                labels=obs.labels,
-            )
-    sample = observe(obj, n_points=points, seed=seed, name=name)
-    return EvalSample(name, category, sample.gt, sample.mesh, sample.points, sample.labels)
+    """The :class:`EvalSample` of ``obj`` turned by ``yaw`` degrees, seen by ``mesher``."""
+    if mesher not in MESHERS:
+        raise DatasetError(f"unknown mesher {mesher!r} (known: {', '.join(MESHERS)})")
+    # the points score the masks, so they are drawn by area whatever the
+    # shards were sampled with (the reconstructor samples its own)
+    settings = {**(observation or {}), "points": points, "crease_share": 0.0}
+    obj = turn(obj, yaw)
+    obs = MESHERS[mesher](obj, ObservationConfig(**settings), seed)
+    gt = obj if np.allclose(obs.transform, np.eye(4)) else transform_object(obj, obs.transform)
+    return EvalSample(name, category, gt, obs.mesh, obs.points, obs.labels)
+
+
+def parse_yaw(text: str) -> float | str:
+    """``"random"`` or degrees about +Z (``--yaw``); a ValueError names what was wrong."""
+    if text == "random":
+        return text
+    try:
+        value = float(text)
+    except ValueError:
+        raise ValueError(f"yaw {text!r}: expected degrees or 'random'") from None
+    if not np.isfinite(value):
+        raise ValueError(f"yaw {text!r}: expected a finite number of degrees")
+    return value
 
 
 # --- sources --------------------------------------------------------------------
@@ -230,14 +244,20 @@ def open_dataset(
     spec: str,
     *,
     per_category: int | None = None,
-    fused: bool = True,
+    mesher: str = "fused",
+    yaw: float | str = 0.0,
     points: int = DEFAULT_OBSERVATION_POINTS,
     seed: int = 0,
 ) -> Dataset:
     """The dataset named by ``spec`` (see the module doc).
 
-    ``per_category`` caps the objects of each category of a procedural split.
+    ``per_category`` caps the objects of each category of a procedural split;
+    ``mesher`` and ``yaw`` say how each object is observed (:class:`Dataset`).
     """
+    if mesher not in MESHERS:
+        raise DatasetError(f"unknown mesher {mesher!r} (known: {', '.join(MESHERS)})")
+    if yaw != "random" and not isinstance(yaw, int | float):
+        raise DatasetError(f"yaw {yaw!r}: expected degrees or 'random'")
     observation: dict = {}
     if spec == "examples":
         keys, loader = _examples(), _example
@@ -254,7 +274,8 @@ def open_dataset(
         spec,
         tuple(keys),
         loader,
-        fused=fused,
+        mesher=mesher,
+        yaw=yaw,
         points=points,
         seed=seed,
         observation=tuple(sorted(observation.items())),

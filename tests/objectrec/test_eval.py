@@ -424,7 +424,7 @@ def test_shards_sampled_at_creases_are_scored_on_points_drawn_by_area(tmp_path):
 
 @pytest.mark.parametrize("workers", [1, 2])
 def test_only_the_worst_results_keep_their_objects(workers):
-    dataset = open_dataset("examples", fused=False, points=2000)
+    dataset = open_dataset("examples", mesher="plain", points=2000)
     results = evaluate_dataset(RigidBaseline(), dataset, config=FAST, workers=workers, keep_worst=2)
     kept = [i for i, r in enumerate(results) if r.prediction is not None]
     assert kept == sorted(sorted(range(3), key=lambda i: worst_order(results[i].metrics, i))[:2])

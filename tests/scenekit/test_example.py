@@ -24,7 +24,7 @@ pytestmark = pytest.mark.sim
 @pytest.fixture(scope="module")
 def built(tmp_path_factory):
     pytest.importorskip("newton")
-    from objectrec.eval.registry import available
+    from objectrec.registry import available
 
     if "monoart" not in available():
         pytest.skip("the articulation network is not installed")
