@@ -15,6 +15,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from assetio import ArticulatedObject, JointType, examples, joint_axes, link_meshes
+from objectrec.data.meshers import MESHERS
 from objectrec.eval import (
     POINT_LABELS_KEY,
     EvalConfig,
@@ -35,6 +36,7 @@ from objectrec.eval import (
     worst_order,
 )
 from objectrec.eval.cli import main
+from objectrec.eval.grid import GRID_YAWS
 
 PARTNET_DEV = Path(__file__).resolve().parents[2] / ".." / "shared" / "data" / "partnet-dev"
 FAST = EvalConfig(points=3000, surface_samples=8000)
@@ -616,3 +618,55 @@ def test_front_panels_hinges_a_panel_by_its_category(category, axis, pivot_z):
     # opening moves the panel out of the box (towards -Y)
     panel = link_meshes(pred, motion_states(pred)[-1])[pred.joints[0].child]
     assert panel.bounds[0][1] < -0.32 - 0.2
+
+
+# --- meshers, yaw and the robustness grid --------------------------------------
+
+
+def test_cli_grid_writes_every_mesher_at_every_yaw(tmp_path):
+    out = tmp_path / "grid"
+    argv = ["-r", "oracle", "-d", "examples", "--limit", "1", "--grid", "-o", str(out)]
+    assert main([*argv, *_QUICK]) == 0
+    table = (out / "robustness.md").read_text()
+    rows = [line for line in table.splitlines() if line.startswith("| ") and "mesher" not in line]
+    assert len(rows) == 5 * 4
+    cells = {tuple(row.split(" | ")[:2]) for row in rows}
+    assert cells == {(f"| {m}", y) for m in MESHERS for y in ("0", "90", "180", "270")}
+    # the oracle is perfect in every cell: F 1, type 100 %, axis 0, pivot 0, mIoU 1, none missed
+    assert all(
+        row.split(" | ")[2:8] == ["1.000", "100.0", "0.000", "0.000", "1.000", "0 / 0"]
+        for row in rows
+    )
+    assert "Spread between best and worst cell: type 0.0 points, axis 0.000 rad" in table
+    cells = json.loads((out / "robustness.json").read_text())["cells"]
+    assert [(c["mesher"], c["yaw"]) for c in cells] == [(m, y) for m in MESHERS for y in GRID_YAWS]
+    assert (out / "robustness.png").stat().st_size > 0
+    run = json.loads((out / "mc_yaw90" / "metrics.json").read_text())
+    assert (run["observation"], run["yaw"]) == ("mc", 90.0)
+
+
+def test_cli_mesher_and_yaw_reach_the_run(tmp_path, capsys):
+    out = tmp_path / "run"
+    argv = ["-r", "rigid", "-d", "examples", "--limit", "1", "-o", str(out), *_QUICK]
+    assert main([*argv, "--mesher", "coarse", "--yaw", "random"]) == 0
+    run = json.loads((out / "metrics.json").read_text())
+    assert (run["observation"], run["yaw"]) == ("coarse", "random")
+    assert main([*argv, "--plain", "--mesher", "mc"]) == 2
+    assert "--plain and --mesher mc disagree" in capsys.readouterr().err
+    assert main([*argv, "--grid", "--yaw", "90"]) == 2
+    assert "--grid runs every mesher and yaw" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        main([*argv, "--yaw", "north"])
+    assert "yaw 'north': expected degrees or 'random'" in capsys.readouterr().err
+
+
+def test_random_yaw_is_seeded_per_object():
+    dataset = open_dataset("examples", mesher="plain", yaw="random", points=200)
+    first, again = dataset.load(0), dataset.load(0)
+    np.testing.assert_array_equal(first.points, again.points)
+    upright = open_dataset("examples", mesher="plain", points=200).load(0)
+    # turned about +Z: the heights are the same, the footprint is not
+    np.testing.assert_allclose(np.ptp(first.points[:, 2]), np.ptp(upright.points[:, 2]), atol=0.02)
+    assert not np.allclose(
+        np.ptp(first.points[:, :2], axis=0), np.ptp(upright.points[:, :2], axis=0), atol=0.02
+    )
