@@ -21,15 +21,35 @@ import time
 
 CASES = (
     "forward fp32", "forward bf16", "forward fp32 M/2", "forward mirror", "reconstruct fp32",
-    "reconstruct bf16", "reconstruct no split", "reconstruct mirror",
+    "reconstruct bf16", "reconstruct no split", "reconstruct mirror", "reconstruct no reobserve",
+    "foreign 150k", "foreign 150k no reobserve",
 )  # fmt: skip
 """``reconstruct no split`` is fp32 with ``split=0``: the cost of one part per piece.
 ``mirror`` cases are fp32 with the mirror ensemble (``mirror=True``): the object and
-its mirror image through the network in one batch of two, and the merge."""
+its mirror image through the network in one batch of two, and the merge.
+``no reobserve`` cases look at the input as it is (``reobserve=0``) instead of
+re-observing it through the training fuser first. ``foreign 150k`` is the
+whole ``reconstruct`` (the shipped settings: mirror and re-observation on) of
+a mesh another mesher made: the cabinet's staircase marching-cubes surface
+(``objectrec.data.meshers.mc``), subdivided to at least 150,000 faces."""
 
 
 def _rss_mib() -> float:
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+
+
+def _foreign(obj):
+    """A mesh another mesher made, of at least 150,000 faces (see :data:`CASES`)."""
+    import trimesh
+
+    from objectrec.data.meshers import mc
+    from objectrec.data.observation import ObservationConfig
+
+    mesh = mc(obj, ObservationConfig(), seed=0).mesh
+    mesh = trimesh.Trimesh(mesh.vertices, mesh.faces, process=False)
+    while len(mesh.faces) < 150_000:
+        mesh = mesh.subdivide()
+    return mesh
 
 
 def _run_case(case: str, checkpoint: str | None, points: int, threads: int, reps: int) -> dict:
@@ -48,12 +68,18 @@ def _run_case(case: str, checkpoint: str | None, points: int, threads: int, reps
 
     torch.set_num_threads(threads)
     obj = procedural.generate("StorageFurniture", seed=2_000_001)
-    mesh = observe(obj, ObservationConfig(), seed=2_000_001).mesh
+    if case.startswith("foreign"):
+        mesh = _foreign(obj)
+    else:
+        mesh = observe(obj, ObservationConfig(), seed=2_000_001).mesh
     amp = "bf16" in case
     m = points // 2 if "M/2" in case else points
     split = 0.0 if "no split" in case else ReconstructorConfig.split
-    mirror = "mirror" in case
-    settings = ReconstructorConfig(points=m, amp=amp, split=split, mirror=mirror)
+    mirror = "mirror" in case or case.startswith("foreign")
+    reobserve = 0 if "no reobserve" in case else ReconstructorConfig.reobserve
+    settings = ReconstructorConfig(
+        points=m, amp=amp, split=split, mirror=mirror, reobserve=reobserve
+    )
     rec = MonoArtReconstructor(checkpoint, settings)
     frame = canonical_frame(mesh)
     p, n, _ = sample_surface(mesh, m, 0, rec.model.cfg.crease_share)

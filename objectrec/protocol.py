@@ -10,6 +10,9 @@ A reconstructor may describe its result in the returned object's
   part masks on them instead of re-labelling the link meshes).
 - ``"predicted_category"`` (:data:`PREDICTED_CATEGORY_KEY`): the category it
   recognised, whatever category it was told.
+- ``"cleaning"`` (:data:`CLEANING_KEY`): ``{what: count}`` of what it removed
+  from the mesh before looking at it (duplicate vertices, zero-area faces,
+  floaters; the result keeps every face of the input all the same).
 """
 
 from __future__ import annotations
@@ -24,6 +27,7 @@ from assetio import ArticulatedObject
 from .errors import ObjectrecError
 
 __all__ = [
+    "CLEANING_KEY",
     "CONFIDENCE_KEY",
     "POINT_LABELS_KEY",
     "PREDICTED_CATEGORY_KEY",
@@ -42,12 +46,15 @@ POINT_LABELS_KEY = "point_labels"
 PREDICTED_CATEGORY_KEY = "predicted_category"
 """``metadata[PREDICTED_CATEGORY_KEY]``: the category name the reconstructor recognised."""
 
+CLEANING_KEY = "cleaning"
+"""``metadata[CLEANING_KEY]``: ``{what: count}`` removed from the network's view of the mesh."""
+
 
 class PointLabels(TypedDict):
     """Labelled surface points of a result, in the input mesh's frame."""
 
     points: np.ndarray
-    """(M, 3) float: points on the input mesh."""
+    """(M, 3) float: points on (or, re-observed, within a cell of) the input mesh."""
     labels: np.ndarray
     """(M,) int: for each point, its link's index in ``ArticulatedObject.links``."""
 
@@ -58,6 +65,7 @@ class ResultMetadata(TypedDict, total=False):
     confidence: dict[str, float]
     point_labels: PointLabels
     predicted_category: str
+    cleaning: dict[str, int]
 
 
 class ReconstructionError(ObjectrecError):

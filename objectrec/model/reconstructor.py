@@ -2,8 +2,10 @@
 
 ``reconstruct(mesh)`` is its steps, each a module of this package:
 
-- :mod:`.surface`: the mesh checked, its canonical frame (centre + scale,
-  exact inverse) and ``M`` surface points with normals;
+- :mod:`.surface`: the mesh checked;
+- :mod:`.view`: what the network looks at: the mesh cleaned and re-observed
+  the way training data are, its canonical frame (centre + scale, exact
+  inverse) and ``M`` surface points with normals on it;
 - :mod:`.predict`: the network on those points, and on their mirror image
   in x, the two merged (the mirror ensemble);
 - :mod:`.parts`: the confident queries kept in one tree, the points labelled,
@@ -27,6 +29,7 @@ import torch
 import trimesh
 
 from assetio import ArticulatedObject
+from objectrec.protocol import CLEANING_KEY
 from objectrec.registry import UnknownOption
 
 from .assemble import assemble, label_faces
@@ -41,6 +44,7 @@ from .settings import (
     recorded_options,
 )
 from .surface import canonical_frame, check_mesh, sample_surface
+from .view import network_view
 
 __all__ = [
     "RECORDED_OPTIONS", "MirrorConfig", "MonoArtReconstructor", "Prediction",
@@ -93,9 +97,10 @@ class MonoArtReconstructor:
     ) -> ArticulatedObject:
         check_mesh(mesh)
         cfg, net = self.config, self.model.cfg
-        frame = canonical_frame(mesh)
+        view, cleaning = network_view(mesh, cfg.reobserve, cfg.seed)
+        frame = canonical_frame(view)
         points, normals, _ = sample_surface(
-            mesh, cfg.points or net.points, cfg.seed, net.crease_share
+            view, cfg.points or net.points, cfg.seed, net.crease_share
         )
         canonical = frame.forward(points)
         mirror = MirrorConfig() if cfg.mirror else None
@@ -105,7 +110,8 @@ class MonoArtReconstructor:
             pred, parts, canonical, net.joint_types, cfg
         )
         face_labels = label_faces(mesh, points, point_labels)
-        return assemble(
+        obj = assemble(
             mesh, frame, pred, kept, parent, face_labels, points, point_labels,
             net.part_classes, net.joint_types, category,
         )  # fmt: skip
+        return dataclasses.replace(obj, metadata={**obj.metadata, CLEANING_KEY: cleaning.as_dict()})

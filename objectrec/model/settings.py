@@ -47,6 +47,11 @@ class ReconstructorConfig:
     side; the object's is 1): buttons and knobs, not fragments of a front."""
     split_neighbours: int = 8
     """k of the k-nearest-neighbour graph the pieces are connected in."""
+    reobserve: int = 96
+    """The network looks at the input cleaned and re-observed through the
+    training fuser at this many cells along its longest side (the training
+    data's resolution), whatever mesher made it (:mod:`.view`); 0: at the
+    input cleaned only. The result's links are the input's own faces either way."""
     seed: int = 0
     """Seed of the surface sampling (the result is deterministic)."""
     threads: int = 0

@@ -7,6 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 import trimesh
 
+from assetio import meshio
 from objectrec import sampling
 from objectrec.protocol import ReconstructionError
 
@@ -28,18 +29,9 @@ class Frame:
 
 
 def check_mesh(mesh: trimesh.Trimesh) -> None:
-    if not isinstance(mesh, trimesh.Trimesh):
-        raise ReconstructionError(f"monoart: expected a trimesh.Trimesh, got {type(mesh).__name__}")
-    if len(mesh.faces) == 0 or len(mesh.vertices) == 0:
-        raise ReconstructionError("monoart: the mesh is empty (no faces)")
-    bad = int((~np.isfinite(np.asarray(mesh.vertices))).any(axis=1).sum())
-    if bad:
-        raise ReconstructionError(
-            f"monoart: the mesh has {bad} vertices with non-finite coordinates"
-        )
+    """A :class:`ReconstructionError` unless ``mesh`` is a usable, non-degenerate triangle mesh."""
+    meshio.check_mesh(mesh, "monoart: the mesh", ReconstructionError)
     faces = np.asarray(mesh.faces)
-    if faces.min() < 0 or faces.max() >= len(mesh.vertices):
-        raise ReconstructionError("monoart: the mesh has faces indexing missing vertices")
     extent = float(np.ptp(mesh.vertices[faces.ravel()], axis=0).max())
     if extent <= 1e-12:
         raise ReconstructionError("monoart: the mesh is degenerate (all faces collapse to a point)")

@@ -25,7 +25,12 @@ from objectrec.model.predict import (
 )
 from objectrec.model.reconstructor import MonoArtReconstructor
 from objectrec.model.settings import ReconstructorConfig
-from objectrec.protocol import CONFIDENCE_KEY, POINT_LABELS_KEY, PREDICTED_CATEGORY_KEY
+from objectrec.protocol import (
+    CLEANING_KEY,
+    CONFIDENCE_KEY,
+    POINT_LABELS_KEY,
+    PREDICTED_CATEGORY_KEY,
+)
 from objectrec.registry import UnknownOption
 
 TINY = ModelConfig(
@@ -94,13 +99,19 @@ def test_structure_in_the_input_frame(random_net, cabinet):
     _check_partition(obj, mesh)
     assert is_tree(_parents(obj))
     names = [link.name for link in obj.links]
-    assert set(obj.metadata) == {CONFIDENCE_KEY, POINT_LABELS_KEY, PREDICTED_CATEGORY_KEY}
+    assert set(obj.metadata) == {
+        CLEANING_KEY,
+        CONFIDENCE_KEY,
+        POINT_LABELS_KEY,
+        PREDICTED_CATEGORY_KEY,
+    }
     conf = obj.metadata["confidence"]
     assert set(conf) == set(names) and all(0.5 <= c <= 1 for c in conf.values())
     labels = obj.metadata["point_labels"]
     assert labels["points"].shape == (TINY.points, 3) and labels["labels"].max() < len(names)
-    lo, hi = mesh.bounds
-    assert (labels["points"] >= lo - 1e-9).all() and (labels["points"] <= hi + 1e-9).all()
+    lo, hi = mesh.bounds  # the points lie on the re-observed view: within a cell of the input
+    cell = float(np.ptp(mesh.vertices, axis=0).max()) / ReconstructorConfig().reobserve
+    assert (labels["points"] >= lo - cell).all() and (labels["points"] <= hi + cell).all()
     for joint in obj.joints:
         if joint.type.limited:
             assert joint.limits[0] <= 0 <= joint.limits[1]
@@ -118,7 +129,8 @@ def test_deterministic(random_net, cabinet):
 
 
 def test_a_network_trained_on_crease_samples_is_fed_them(cabinet, tmp_path):
-    """It samples with the checkpoint's crease share; the output is still a partition."""
+    """It samples with the checkpoint's crease share (here on the input itself,
+    not re-observed); the output is still a partition."""
     from dataclasses import replace
 
     from objectrec.sampling import sample_surface
@@ -126,7 +138,7 @@ def test_a_network_trained_on_crease_samples_is_fed_them(cabinet, tmp_path):
     _, obs = cabinet
     torch.manual_seed(0)
     ck = save_checkpoint(tmp_path / "creased", build_model(replace(TINY, crease_share=0.5)))
-    obj = MonoArtReconstructor(ck, confidence=0.0).reconstruct(obs.mesh)
+    obj = MonoArtReconstructor(ck, confidence=0.0, reobserve=0).reconstruct(obs.mesh)
     want, _ = sample_surface(obs.mesh, TINY.points, np.random.default_rng(0), 0.5)
     np.testing.assert_array_equal(obj.metadata["point_labels"]["points"], want)
     _check_partition(obj, obs.mesh)
@@ -193,17 +205,21 @@ def test_the_shipped_checkpoint_records_its_settings():
 @pytest.mark.parametrize(
     "mesh, message",
     [
-        (trimesh.Trimesh(), "the mesh is empty"),
+        (trimesh.Trimesh(), "the mesh: the mesh has no triangles"),
         (
             trimesh.Trimesh([[0, 0, 0], [1, 0, 0], [np.nan, 1, 0]], [[0, 1, 2]], process=False),
-            "1 vertices with non-finite coordinates",
+            "1 vertices have non-finite coordinates",
+        ),
+        (
+            trimesh.Trimesh([[0, 0, 0], [1, 0, 0], [0, 1, 0]], [[0, 1, 3]], process=False),
+            "a face refers to vertex 3, outside the mesh's 3 vertices",
         ),
         (trimesh.Trimesh([[0, 0, 0]] * 3, [[0, 1, 2]], process=False), "collapse to a point"),
         (
             trimesh.Trimesh([[0, 0, 0], [1, 0, 0], [2, 0, 0]], [[0, 1, 2]], process=False),
             "zero surface area",
         ),
-        ("not a mesh", "expected a trimesh.Trimesh, got str"),
+        ("not a mesh", "expected a triangle mesh, got str"),
     ],
 )
 def test_bad_meshes(random_net, mesh, message):
