@@ -275,6 +275,7 @@ def _cmd_render(args) -> int:
 
 
 def _cmd_view(args) -> int:
+    import ipaddress
     import time
 
     from .viewer import SceneViewer
@@ -282,7 +283,24 @@ def _cmd_view(args) -> int:
     if not (args.out / "report.json").is_file():
         print(f"scenekit view: {args.out} is not a scenekit build folder", file=sys.stderr)
         return EXIT_INPUT
-    viewer = SceneViewer(args.out, host=args.host, port=args.port)
+    try:
+        loopback = args.host == "localhost" or ipaddress.ip_address(args.host).is_loopback
+    except ValueError:
+        loopback = False
+    if not loopback:
+        print(
+            f"scenekit view: warning: --host {args.host} serves the build to other machines "
+            "on the network, unauthenticated (127.0.0.1 keeps it to this one)",
+            file=sys.stderr,
+        )
+    try:
+        viewer = SceneViewer(args.out, host=args.host, port=args.port)
+    except OSError as e:
+        print(f"scenekit view: {e}", file=sys.stderr)
+        return EXIT_USAGE
+    except (ValueError, KeyError) as e:
+        print(f"scenekit view: {args.out} is not a valid build: {e}", file=sys.stderr)
+        return EXIT_INPUT
     print(f"scenekit view: http://{args.host}:{viewer.port} (Ctrl-C stops)", flush=True)
     try:
         while True:

@@ -6,9 +6,13 @@ the side panel, per object, a slider per movable joint across its limits (a
 continuous joint: one full turn) and the report's status and warnings. Two
 toggles show the collision pieces and the original static input mesh.
 
-The server binds ``127.0.0.1`` unless told otherwise. :class:`SceneViewer`
-is also the Python API: ``set_joint(object_id, joint, q)`` moves a part as
-its slider would.
+The server binds ``127.0.0.1`` unless told otherwise, on exactly the port
+asked for (a port in use is an error, not a move to the next one). It reads
+only files inside the build folder: an object id from ``report.json`` that
+would lead outside it is refused, and the static input mesh is the object's
+parts at rest (which partition the input mesh) rather than the file the
+report names. :class:`SceneViewer` is also the Python API:
+``set_joint(object_id, joint, q)`` moves a part as its slider would.
 """
 
 from __future__ import annotations
@@ -20,7 +24,7 @@ from pathlib import Path
 import numpy as np
 import trimesh
 
-from assetio import ArticulatedObject, JointType, forward_kinematics, read_urdf
+from assetio import ArticulatedObject, JointType, forward_kinematics, link_meshes, read_urdf
 from assetio.kinematics import joint_axes
 from assetio.render import part_colors
 from assetio.transforms import quat_wxyz, rotation_from_quat
@@ -42,6 +46,9 @@ class SceneViewer:
         self.report = json.loads((self.out / "report.json").read_text())
         self.server = viser.ViserServer(host=host, port=port, verbose=False)
         self.port = self.server.get_port()
+        if self.port != port:  # viser moves on to the next free port by itself
+            self.server.stop()
+            raise OSError(f"port {port} on {host} is in use (pick another with --port)")
         self.server.scene.set_up_direction("+z")
         self.objects: dict[str, ArticulatedObject] = {}
         self.poses: dict[str, np.ndarray] = {}
@@ -65,9 +72,18 @@ class SceneViewer:
 
     # -- the scene ---------------------------------------------------------------------------
 
+    def _inside(self, *parts: str) -> Path:
+        """``out/parts...``, refused (ValueError) if it would lead outside the build folder."""
+        path = self.out.joinpath(*parts)
+        if any(p in ("", ".", "..") or "/" in p or "\\" in p for p in parts) or not (
+            path.resolve().is_relative_to(self.out.resolve())
+        ):
+            raise ValueError(f"{self.out / 'report.json'}: {'/'.join(parts)!r} leaves the build")
+        return path
+
     def _add_object(self, entry: dict, lows: list, highs: list) -> None:
         oid = entry["id"]
-        obj = read_urdf(self.out / "objects" / oid / "urdf" / f"{oid}.urdf")
+        obj = read_urdf(self._inside("objects", oid, "urdf", f"{oid}.urdf"))
         T = np.eye(4)
         T[:3, :3] = rotation_from_quat(entry["pose"]["rotation"])
         T[:3, 3] = entry["pose"]["translation"]
@@ -101,14 +117,13 @@ class SceneViewer:
             lows.append(world.min(0))
             highs.append(world.max(0))
         self._links[oid] = handles
-        source = entry.get("source_mesh")
-        if source and Path(source).is_file():
-            mesh = trimesh.load(source, force="mesh", process=False)
-            scale = np.asarray(entry["pose"].get("scale", 1.0), dtype=float)
+        rest = link_meshes(obj)  # the parts at rest: the input mesh, scale baked
+        if rest:
+            mesh = trimesh.util.concatenate(list(rest.values()))
             self._sources.append(
                 self.server.scene.add_mesh_simple(
                     f"/sources/{oid}",
-                    np.asarray(mesh.vertices * scale, dtype=np.float32),
+                    np.asarray(mesh.vertices, dtype=np.float32),
                     np.asarray(mesh.faces, dtype=np.uint32),
                     color=(200, 200, 200),
                     opacity=0.5,

@@ -108,3 +108,37 @@ def test_viewer_page_loads_and_a_slider_moves_the_part(build, tmp_path):
         viewer.close()
     changed = np.any(np.abs(before - after) > 30, axis=-1)
     assert changed.mean() > 0.002
+
+
+def test_viewer_refuses_a_port_in_use(build, capsys):
+    pytest.importorskip("viser")
+    with socket.socket() as taken:
+        taken.bind(("127.0.0.1", 0))
+        taken.listen()
+        port = taken.getsockname()[1]
+        assert main(["view", str(build), "--port", str(port)]) == 2
+    assert f"port {port} on 127.0.0.1 is in use" in capsys.readouterr().err
+
+
+def test_viewer_reads_nothing_outside_the_build(build, tmp_path, capsys):
+    pytest.importorskip("viser")
+    out = tmp_path / "out"
+    shutil.copytree(build, out)
+    report = json.loads((out / "report.json").read_text())
+    report["objects"][0]["id"] = "../../elsewhere"
+    (out / "report.json").write_text(json.dumps(report))
+    assert main(["view", str(out), "--port", str(_free_port())]) == 3
+    assert "'objects/../../elsewhere" in capsys.readouterr().err
+
+
+def test_viewer_warns_about_a_host_other_machines_reach(build, capsys, monkeypatch):
+    import scenekit.viewer
+
+    def refuse(*_a, **_k):  # stop before serving anything
+        raise OSError("not started in this test")
+
+    monkeypatch.setattr(scenekit.viewer, "SceneViewer", refuse)
+    assert main(["view", str(build), "--host", "0.0.0.0"]) == 2
+    assert "warning: --host 0.0.0.0 serves the build to other machines" in capsys.readouterr().err
+    assert main(["view", str(build), "--host", "127.0.0.1"]) == 2
+    assert "warning" not in capsys.readouterr().err
