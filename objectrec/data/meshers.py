@@ -56,6 +56,7 @@ from .observation import (
     _sample_parts,
     _solid,
     canonical_transform,
+    decimate,
     observe,
     transform_object,
 )
@@ -162,7 +163,7 @@ def noisy(obj: ArticulatedObject, config: ObservationConfig, seed: int = 0) -> O
     obs = observe(obj, config, seed=seed)
     count = len(obs.mesh.faces)
     verts, faces = trimesh.remesh.subdivide(obs.mesh.vertices, obs.mesh.faces)
-    mesh = _decimate(trimesh.Trimesh(verts, faces, process=True), count)
+    mesh = decimate(trimesh.Trimesh(verts, faces, process=True), count)
     sigma = NOISE_SIGMA * float(np.max(mesh.extents))
     mesh = trimesh.Trimesh(
         mesh.vertices + rng.normal(0.0, sigma, size=mesh.vertices.shape), mesh.faces, process=False
@@ -231,12 +232,3 @@ def _labelled(
         face_labels=face_labels.astype(np.int64),
         transform=N @ T,
     )
-
-
-def _decimate(mesh: trimesh.Trimesh, faces: int) -> trimesh.Trimesh:
-    try:
-        return mesh.simplify_quadric_decimation(face_count=faces)
-    except ImportError as e:
-        raise ImportError(
-            "the noisy mesher needs fast-simplification: pip install fast-simplification"
-        ) from e

@@ -46,6 +46,7 @@ __all__ = [
     "ObservationConfig",
     "canonical_transform",
     "canonicalize",
+    "decimate",
     "fuse",
     "observe",
     "transform_object",
@@ -372,7 +373,7 @@ def observe(
         links=links,
     )
     if cfg.decimate is not None and len(mesh.faces) > cfg.decimate:
-        mesh = _decimate(mesh, cfg.decimate)
+        mesh = decimate(mesh, cfg.decimate)
 
     points, faces = sample_surface(mesh, cfg.points, rng, cfg.crease_share)
     labels = _nearest_part(points, samples, dict(zip(links, meshes, strict=True)))
@@ -423,10 +424,11 @@ def _nearest_part(
     return labels
 
 
-def _decimate(mesh: trimesh.Trimesh, faces: int) -> trimesh.Trimesh:
+def decimate(mesh: trimesh.Trimesh, faces: int) -> trimesh.Trimesh:
+    """``mesh`` simplified to about ``faces`` faces (quadric decimation)."""
     try:
         return mesh.simplify_quadric_decimation(face_count=faces)
     except ImportError as e:
         raise ImportError(
-            "ObservationConfig.decimate needs fast-simplification: pip install fast-simplification"
+            "decimating a mesh needs fast-simplification: pip install fast-simplification"
         ) from e
