@@ -174,6 +174,8 @@ def build_scene(
         scene = load_scene(scene)
     out = Path(out)
     check_output(out, scene_dir=scene.root, force=force)
+    if reconstructor is None and all(obj.articulated is False for obj in scene.objects):
+        reconstructor = get_reconstructor("rigid")  # nothing to reconstruct: no network to load
     reconstructor = reconstructor or get_reconstructor(
         options.reconstructor, options.device, options.reconstructor_options
     )

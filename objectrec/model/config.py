@@ -11,6 +11,17 @@ from .vocab import CATEGORIES, PART_CLASSES
 __all__ = ["ModelConfig"]
 
 
+SIZE_LIMITS: dict[str, int] = {
+    "grid": 96, "d1": 32, "encoder_width": 64, "triplane": 96, "triplane_width": 128,
+    "local_k": 64, "local_width": 128, "position_bands": 16, "contrast_layers": 8,
+    "contrast_heads": 16, "heads": 16, "d2": 512, "queries": 128, "decoder_layers": 12,
+    "ffn": 2048, "text_dim": 1024, "points": 65536,
+}  # fmt: skip
+"""Upper bounds on the sizes a ``config.json`` may ask for, checked before any
+allocation: each 3-8 times the shipped value, so a crafted file cannot ask
+for tens of GiB (a network at every bound holds about 110 M parameters)."""
+
+
 @dataclass(frozen=True)
 class ModelConfig:
     """Sizes of the CPU MonoArt network (paper values in brackets).
@@ -98,6 +109,10 @@ class ModelConfig:
         for name in ("grid", "d1", "triplane", "triplane_width", "d2", "queries", "heads"):
             if getattr(self, name) <= 0:
                 raise ValueError(f"ModelConfig.{name}: must be > 0, got {getattr(self, name)}")
+        for name, most in SIZE_LIMITS.items():  # before anything is allocated from them
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int) or value > most:
+                raise ValueError(f"ModelConfig.{name}: must be an integer <= {most}, got {value!r}")
         if self.d2 % self.heads or self.triplane_width % self.contrast_heads:
             raise ValueError(
                 "ModelConfig: d2 (triplane_width) must be a multiple of heads (contrast_heads)"

@@ -125,3 +125,23 @@ def test_cli_bad_reconstructor_options_exit_2(scene_path, tmp_path, capsys, opti
     assert main(args) == EXIT_USAGE
     assert message in capsys.readouterr().err
     assert not out.exists()
+
+
+def test_a_broken_checkpoint_does_not_block_a_scene_with_nothing_to_reconstruct(
+    tmp_path, monkeypatch
+):
+    from .conftest import write_scene
+
+    broken = tmp_path / "broken"
+    broken.mkdir()
+    (broken / "config.json").write_text('{"model": {"d2": 65536}}')
+    monkeypatch.setenv("OBJECTREC_CHECKPOINT", str(broken))
+    scene = write_scene(tmp_path / "rigid", [
+        {"id": "cab", "mesh": "cabinet.obj", "articulated": False},
+        {"id": "lap", "mesh": "laptop.obj", "articulated": False},
+    ])  # fmt: skip
+    options = BuildOptions(collision=CollisionConfig(method="hull"), reconstructor="monoart")
+    report = build_scene(scene, tmp_path / "out", options=options)
+    assert report.ok and [o.status for o in report.objects] == ["rigid", "rigid"]
+    with pytest.raises(registry.RegistryError, match=r"d2: must be an integer <= 512, got 65536"):
+        get_reconstructor("monoart")
