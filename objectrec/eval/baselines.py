@@ -100,84 +100,131 @@ class FrontPanelBaseline:
     ) -> ArticulatedObject:
         if len(mesh.faces) == 0:
             raise ReconstructionError(f"{self.name}: the mesh has no faces")
-        lo, hi = mesh.bounds
-        depth = max(float(hi[1] - lo[1]), 1e-9)
-        centres, normals, areas = mesh.triangles_center, mesh.face_normals, mesh.area_faces
-        facing = normals[:, 1] < -0.9
-        owner = np.full(len(mesh.faces), -1, dtype=np.int64)
-        panels = []
-        if facing.any():
-            plane = _dominant_depth(centres[facing, 1], areas[facing], self.slab * depth)
-            front = np.flatnonzero(facing & (np.abs(centres[:, 1] - plane) < self.slab * depth))
-            total = float(areas[front].sum())
-            pieces = trimesh.graph.connected_components(mesh.face_adjacency, nodes=front, min_len=1)
-            for piece in sorted(pieces, key=lambda p: int(np.min(p))):
-                piece = np.asarray(piece, dtype=np.int64)
-                if areas[piece].sum() >= self.min_area * total:
-                    owner[piece] = len(panels)
-                    panels.append(piece)
-            ahead = np.flatnonzero((owner < 0) & (centres[:, 1] < plane - self.slab * depth))
-            for k, piece in enumerate(panels):
-                pts = mesh.vertices[mesh.faces[piece]].reshape(-1, 3)
-                plo, phi = pts.min(0), pts.max(0)
-                inside = (
-                    (centres[ahead, 0] >= plo[0])
-                    & (centres[ahead, 0] <= phi[0])
-                    & (centres[ahead, 2] >= plo[2])
-                    & (centres[ahead, 2] <= phi[2])
-                )
-                owner[ahead[inside & (owner[ahead] < 0)]] = k
+        plane = self._front_plane(mesh)
+        panels = self._panels(mesh, plane) if plane is not None else []
+        owner = self._owners(mesh, panels, plane)
         body_faces = np.flatnonzero(owner < 0)
         if len(body_faces) == 0:
             raise ReconstructionError(f"{self.name}: the whole mesh is front panels, no body")
         links = [Link("body", _submesh(mesh, body_faces), label="body")]
         joints = []
-        centre_x = float((lo[0] + hi[0]) / 2)
-        for k in range(len(panels)):
-            faces = np.flatnonzero(owner == k)
-            pts = mesh.vertices[mesh.faces[panels[k]]].reshape(-1, 3)
-            plo, phi = pts.min(0), pts.max(0)
-            width, height = phi[0] - plo[0], phi[2] - plo[2]
-            tall = height > self.flap_height * float(hi[2] - lo[2])
-            if tall and (width > height or category in self.flap_categories):
-                # rotating about +X turns the top edge towards -Y: the flap opens outwards
-                pivot = np.array([(plo[0] + phi[0]) / 2, plo[1], plo[2]])
-                joint_type, axis, limits, label = (
-                    JointType.REVOLUTE,
-                    (1.0, 0.0, 0.0),
-                    (0.0, np.pi / 2),
-                    "flap",
-                )
-            elif width > height:
-                pivot = (plo + phi) / 2
-                joint_type, axis, limits, label = (
-                    JointType.PRISMATIC,
-                    (0.0, -1.0, 0.0),
-                    (0.0, self.drawer_travel * depth),
-                    "drawer",
-                )
-            else:
-                left = abs(plo[0] - centre_x) > abs(phi[0] - centre_x)
-                x = plo[0] if left else phi[0]
-                pivot = np.array([x, plo[1], (plo[2] + phi[2]) / 2])
-                # a left hinge opens outwards (towards -Y) turning about -Z, a right one about +Z
-                joint_type, axis, limits, label = (
-                    JointType.REVOLUTE,
-                    (0.0, 0.0, -1.0 if left else 1.0),
-                    (0.0, np.pi / 2),
-                    "door",
-                )
-            part = _submesh(mesh, faces)
-            part.apply_translation(-pivot)
-            origin = np.eye(4)
-            origin[:3, 3] = pivot
-            links.append(Link(f"{label}_{k}", part, label=label))
-            joints.append(
-                Joint(
-                    f"{label}_{k}_joint", joint_type, "body", f"{label}_{k}", origin, axis, limits
-                )
-            )
+        for k, panel in enumerate(panels):
+            hinge = self._hinge(mesh, panel, category)
+            link, joint = _hinged_part(mesh, np.flatnonzero(owner == k), hinge, k)
+            links.append(link)
+            joints.append(joint)
         return ArticulatedObject(self.name, tuple(links), tuple(joints), category=category)
+
+    def _slab_width(self, mesh: trimesh.Trimesh) -> float:
+        """The thickness of the front slab: ``slab`` of the object's depth."""
+        lo, hi = mesh.bounds
+        return self.slab * max(float(hi[1] - lo[1]), 1e-9)
+
+    def _front_plane(self, mesh: trimesh.Trimesh) -> float | None:
+        """The depth (y) at which most front-facing (-Y) area lies, or None when
+        no face faces the front."""
+        facing = mesh.face_normals[:, 1] < -0.9
+        if not facing.any():
+            return None
+        y = mesh.triangles_center[facing, 1]
+        return _dominant_depth(y, mesh.area_faces[facing], self._slab_width(mesh))
+
+    def _panels(self, mesh: trimesh.Trimesh, plane: float) -> list[np.ndarray]:
+        """The panels on the front ``plane``: connected pieces of front-facing faces
+        within the slab that hold at least ``min_area`` of its area (face indices
+        each, ordered by their lowest face index)."""
+        centres, areas = mesh.triangles_center, mesh.area_faces
+        facing = mesh.face_normals[:, 1] < -0.9
+        near = np.abs(centres[:, 1] - plane) < self._slab_width(mesh)
+        front = np.flatnonzero(facing & near)
+        total = float(areas[front].sum())
+        pieces = trimesh.graph.connected_components(mesh.face_adjacency, nodes=front, min_len=1)
+        panels = []
+        for piece in sorted(pieces, key=lambda p: int(np.min(p))):
+            piece = np.asarray(piece, dtype=np.int64)
+            if areas[piece].sum() >= self.min_area * total:
+                panels.append(piece)
+        return panels
+
+    def _owners(
+        self, mesh: trimesh.Trimesh, panels: list[np.ndarray], plane: float | None
+    ) -> np.ndarray:
+        """(F,) int: for each face the index of the panel whose part it joins, or -1
+        for the body. A panel's part is its faces and the faces in front of the
+        slab within its x-z extent (handles); an earlier panel claims first."""
+        owner = np.full(len(mesh.faces), -1, dtype=np.int64)
+        for k, piece in enumerate(panels):
+            owner[piece] = k
+        if plane is None:
+            return owner
+        centres = mesh.triangles_center
+        ahead = np.flatnonzero((owner < 0) & (centres[:, 1] < plane - self._slab_width(mesh)))
+        for k, piece in enumerate(panels):
+            plo, phi = _face_bounds(mesh, piece)
+            inside = (
+                (centres[ahead, 0] >= plo[0])
+                & (centres[ahead, 0] <= phi[0])
+                & (centres[ahead, 2] >= plo[2])
+                & (centres[ahead, 2] <= phi[2])
+            )
+            owner[ahead[inside & (owner[ahead] < 0)]] = k
+        return owner
+
+    def _hinge(self, mesh: trimesh.Trimesh, panel: np.ndarray, category: str | None) -> _Hinge:
+        """The joint of ``panel`` (face indices): a flap, a drawer or a door, as the
+        class doc says."""
+        lo, hi = mesh.bounds
+        depth = max(float(hi[1] - lo[1]), 1e-9)
+        plo, phi = _face_bounds(mesh, panel)
+        width, height = phi[0] - plo[0], phi[2] - plo[2]
+        tall = height > self.flap_height * float(hi[2] - lo[2])
+        if tall and (width > height or category in self.flap_categories):
+            # rotating about +X turns the top edge towards -Y: the flap opens outwards
+            pivot = np.array([(plo[0] + phi[0]) / 2, plo[1], plo[2]])
+            return _Hinge("flap", JointType.REVOLUTE, pivot, (1.0, 0.0, 0.0), (0.0, np.pi / 2))
+        if width > height:
+            limits = (0.0, self.drawer_travel * depth)
+            return _Hinge("drawer", JointType.PRISMATIC, (plo + phi) / 2, (0.0, -1.0, 0.0), limits)
+        centre_x = float((lo[0] + hi[0]) / 2)
+        left = abs(plo[0] - centre_x) > abs(phi[0] - centre_x)
+        x = plo[0] if left else phi[0]
+        pivot = np.array([x, plo[1], (plo[2] + phi[2]) / 2])
+        # a left hinge opens outwards (towards -Y) turning about -Z, a right one about +Z
+        axis = (0.0, 0.0, -1.0 if left else 1.0)
+        return _Hinge("door", JointType.REVOLUTE, pivot, axis, (0.0, np.pi / 2))
+
+
+@dataclass(frozen=True, eq=False)
+class _Hinge:
+    """How one front panel moves relative to the body."""
+
+    label: str
+    """``flap``, ``drawer`` or ``door``."""
+    type: JointType
+    pivot: np.ndarray
+    """(3,) the joint origin, in the mesh's frame."""
+    axis: tuple[float, float, float]
+    limits: tuple[float, float]
+
+
+def _hinged_part(
+    mesh: trimesh.Trimesh, faces: np.ndarray, hinge: _Hinge, k: int
+) -> tuple[Link, Joint]:
+    """The link of panel ``k`` (its ``faces``, moved into the joint frame) and its
+    joint to the body."""
+    name = f"{hinge.label}_{k}"
+    part = _submesh(mesh, faces)
+    part.apply_translation(-hinge.pivot)
+    origin = np.eye(4)
+    origin[:3, 3] = hinge.pivot
+    joint = Joint(f"{name}_joint", hinge.type, "body", name, origin, hinge.axis, hinge.limits)
+    return Link(name, part, label=hinge.label), joint
+
+
+def _face_bounds(mesh: trimesh.Trimesh, faces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The (3,) lower and upper corners of the box around ``faces``' vertices."""
+    pts = mesh.vertices[mesh.faces[faces]].reshape(-1, 3)
+    return pts.min(0), pts.max(0)
 
 
 def _dominant_depth(y: np.ndarray, weight: np.ndarray, bin_width: float) -> float:

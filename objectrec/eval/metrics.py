@@ -50,8 +50,8 @@ from assetio import ArticulatedObject
 
 from .geometry import geometry_scores, normalising_scale
 from .kinematic import PARALLEL_TOL, axis_error, line_distance
-from .matching import iou_matrix, match_parts, predicted_point_links
-from .parts import object_parts
+from .matching import Matching, iou_matrix, match_parts, predicted_point_links
+from .parts import Part, object_parts
 
 __all__ = ["MISSED", "EvalConfig", "ObjectMetrics", "PartScore", "evaluate_object"]
 
@@ -132,6 +132,19 @@ def _mean(values: list[float]) -> float:
     return float(np.mean(values)) if values else math.nan
 
 
+@dataclass(frozen=True)
+class _KinematicScores:
+    """The means over true parts of step 3 (see the module doc)."""
+
+    type_acc: float
+    axis_err: float
+    pivot_err: float
+    miou: float
+    type_acc_matched: float
+    axis_err_matched: float
+    pivot_err_matched: float
+
+
 def evaluate_object(
     pred: ArticulatedObject,
     gt: ArticulatedObject,
@@ -146,78 +159,29 @@ def evaluate_object(
         points: (M, 3) observation points in that frame.
         labels: (M,) int, index into ``gt.links`` of the true link of each point.
     """
-    points = np.asarray(points, dtype=np.float64)
-    labels = np.asarray(labels, dtype=np.int64)
-    if points.ndim != 2 or points.shape[1] != 3 or labels.shape != (len(points),):
-        raise ValueError(f"points {points.shape} and labels {labels.shape} do not pair up")
-    if len(points) and (labels.min() < 0 or labels.max() >= len(gt.links)):
-        raise ValueError(f"labels must index gt.links (0..{len(gt.links) - 1})")
-
+    points, labels = _checked_observation(points, labels, gt)
+    # 1. parts
     gt_parts, gt_link_part = object_parts(gt, merge_fixed=config.merge_fixed)
     pred_parts, pred_link_part = object_parts(pred, merge_fixed=config.merge_fixed)
-    gt_of_point = gt_link_part[labels]
-    observed = np.bincount(gt_of_point[gt_of_point >= 0], minlength=len(gt_parts)) > 0
-    keep = np.flatnonzero(observed)
-    remap = np.full(len(gt_parts) + 1, -1, dtype=np.int64)
-    remap[keep] = np.arange(len(keep))
-    gt_of_point = remap[gt_of_point]  # -1 stays -1 (index -1 hits the sentinel)
-    n_unobserved = len(gt_parts) - len(keep)
-    gt_parts = [gt_parts[i] for i in keep]
-
+    gt_parts, gt_of_point, n_unobserved = _observed_parts(gt_parts, gt_link_part[labels])
+    # 2. point labels and matching
     pred_links = predicted_point_links(
         pred, points, surface_samples=config.surface_samples, seed=config.seed
     )
     pred_of_point = pred_link_part[pred_links]
-    pred_size = np.bincount(pred_of_point[pred_of_point >= 0], minlength=len(pred_parts))
     matching = match_parts(
         iou_matrix(gt_of_point, pred_of_point, len(gt_parts), len(pred_parts)),
         min_iou=config.min_iou,
     )
-
+    matches = _matches(matching, pred_parts, len(gt_parts))
+    # 3. kinematic scores
     scale = normalising_scale(gt)
-    scores, correct, correct_matched = [], 0, []
-    axis_all, axis_matched, pivot_all, pivot_matched = [], [], [], []
-    for g, gpart in enumerate(gt_parts):
-        p = matching.pred_of(g)
-        ppart = pred_parts[p] if p is not None else None
-        pred_type = ppart.type.value if ppart is not None else MISSED
-        correct += int(ppart is not None and ppart.type is gpart.type)
-        if ppart is not None:
-            correct_matched.append(float(ppart.type is gpart.type))
-        axis_err = pivot_err = None
-        if gpart.type.movable:
-            if ppart is not None and ppart.type.movable:
-                axis_err = axis_error(ppart.axis, gpart.axis)
-                axis_matched.append(axis_err)
-            else:
-                axis_err = math.pi / 2
-            axis_all.append(axis_err)
-        if gpart.type.angular:
-            if ppart is not None and ppart.type.angular:
-                pivot_err = scale * line_distance(
-                    ppart.pivot,
-                    ppart.axis,
-                    gpart.pivot,
-                    gpart.axis,
-                    parallel_tol=config.parallel_tol,
-                )
-                pivot_matched.append(pivot_err)
-            else:
-                pivot_err = config.pivot_penalty
-            pivot_all.append(pivot_err)
-        scores.append(
-            PartScore(
-                gt_part=gpart.name,
-                gt_type=gpart.type.value,
-                pred_part=ppart.name if ppart is not None else None,
-                pred_type=pred_type,
-                iou=float(matching.iou[g, p]) if p is not None else 0.0,
-                axis_err=axis_err,
-                pivot_err=pivot_err,
-                gt_label=gt.links[gpart.links[0]].label,
-            )
-        )
-
+    scores = tuple(
+        _score_part(gpart, ppart, iou, gt.links[gpart.links[0]].label, scale, config)
+        for gpart, (ppart, iou) in zip(gt_parts, matches, strict=True)
+    )
+    kin = _kinematic_scores(gt_parts, [ppart for ppart, _ in matches], scores)
+    # 4. geometry scores
     geo = geometry_scores(
         pred,
         gt,
@@ -226,24 +190,153 @@ def evaluate_object(
         tau=config.fscore_tau,
         seed=config.seed,
     )
-    n_gt = len(gt_parts)
     return ObjectMetrics(
         cd=geo.cd,
         fscore=geo.fscore,
-        type_acc=correct / n_gt if n_gt else math.nan,
-        axis_err=_mean(axis_all),
-        pivot_err=_mean(pivot_all),
-        miou=_mean([s.iou for s in scores]),
-        type_acc_matched=_mean(correct_matched),
-        axis_err_matched=_mean(axis_matched),
-        pivot_err_matched=_mean(pivot_matched),
-        n_gt_parts=n_gt,
+        type_acc=kin.type_acc,
+        axis_err=kin.axis_err,
+        pivot_err=kin.pivot_err,
+        miou=kin.miou,
+        type_acc_matched=kin.type_acc_matched,
+        axis_err_matched=kin.axis_err_matched,
+        pivot_err_matched=kin.pivot_err_matched,
+        n_gt_parts=len(gt_parts),
         n_pred_parts=len(pred_parts),
         n_matched=len(matching.pairs),
         n_missed=len(matching.missed),
-        n_spurious=sum(1 for p in matching.spurious if pred_size[p] > 0),
+        n_spurious=_visible_spurious(matching, pred_of_point, len(pred_parts)),
         n_unobserved=n_unobserved,
         cd_states=geo.cd_states,
         fscore_states=geo.fscore_states,
-        parts=tuple(scores),
+        parts=scores,
     )
+
+
+def _checked_observation(
+    points: np.ndarray, labels: np.ndarray, gt: ArticulatedObject
+) -> tuple[np.ndarray, np.ndarray]:
+    """``points`` (M, 3) float64 and ``labels`` (M,) int64, or ValueError if they
+    do not pair up or a label does not index ``gt.links``."""
+    points = np.asarray(points, dtype=np.float64)
+    labels = np.asarray(labels, dtype=np.int64)
+    if points.ndim != 2 or points.shape[1] != 3 or labels.shape != (len(points),):
+        raise ValueError(f"points {points.shape} and labels {labels.shape} do not pair up")
+    if len(points) and (labels.min() < 0 or labels.max() >= len(gt.links)):
+        raise ValueError(f"labels must index gt.links (0..{len(gt.links) - 1})")
+    return points, labels
+
+
+def _observed_parts(
+    parts: list[Part], part_of_point: np.ndarray
+) -> tuple[list[Part], np.ndarray, int]:
+    """The true parts that some observation point touches, the points' part
+    indices renumbered into that list (-1 stays -1), and how many were left out.
+
+    Args:
+        parts: the true parts.
+        part_of_point: (M,) int, index into ``parts`` of each point's part, or -1.
+    """
+    observed = np.bincount(part_of_point[part_of_point >= 0], minlength=len(parts)) > 0
+    keep = np.flatnonzero(observed)
+    remap = np.full(len(parts) + 1, -1, dtype=np.int64)
+    remap[keep] = np.arange(len(keep))
+    part_of_point = remap[part_of_point]  # -1 stays -1 (index -1 hits the sentinel)
+    return [parts[i] for i in keep], part_of_point, len(parts) - len(keep)
+
+
+def _matches(
+    matching: Matching, pred_parts: list[Part], n_gt: int
+) -> list[tuple[Part | None, float]]:
+    """For each true part, its matched predicted part and the pair's mask IoU,
+    or ``(None, 0.0)`` when it is missed."""
+    pairs = []
+    for g in range(n_gt):
+        p = matching.pred_of(g)
+        pairs.append((pred_parts[p], float(matching.iou[g, p])) if p is not None else (None, 0.0))
+    return pairs
+
+
+def _score_part(
+    gpart: Part,
+    ppart: Part | None,
+    iou: float,
+    gt_label: str | None,
+    scale: float,
+    config: EvalConfig,
+) -> PartScore:
+    """The scores of true part ``gpart`` against its match ``ppart`` (None when
+    missed), with the penalties of the module doc where a quantity is missing.
+
+    Args:
+        iou: the pair's mask IoU (0 when missed).
+        scale: the normalising scale of the true object (pivot distances).
+    """
+    axis_err = pivot_err = None
+    if gpart.type.movable:
+        if ppart is not None and ppart.type.movable:
+            axis_err = axis_error(ppart.axis, gpart.axis)
+        else:
+            axis_err = math.pi / 2
+    if gpart.type.angular:
+        if ppart is not None and ppart.type.angular:
+            pivot_err = scale * line_distance(
+                ppart.pivot,
+                ppart.axis,
+                gpart.pivot,
+                gpart.axis,
+                parallel_tol=config.parallel_tol,
+            )
+        else:
+            pivot_err = config.pivot_penalty
+    return PartScore(
+        gt_part=gpart.name,
+        gt_type=gpart.type.value,
+        pred_part=ppart.name if ppart is not None else None,
+        pred_type=ppart.type.value if ppart is not None else MISSED,
+        iou=iou,
+        axis_err=axis_err,
+        pivot_err=pivot_err,
+        gt_label=gt_label,
+    )
+
+
+def _kinematic_scores(
+    gt_parts: list[Part], matches: list[Part | None], scores: tuple[PartScore, ...]
+) -> _KinematicScores:
+    """The means of the per-part ``scores`` over true parts, and over matched
+    pairs without penalties.
+
+    Args:
+        gt_parts: the observed true parts.
+        matches: the predicted part matched to each (None when missed).
+        scores: the scores of each, from :func:`_score_part`.
+    """
+    matched = [
+        (g, p, s) for g, p, s in zip(gt_parts, matches, scores, strict=True) if p is not None
+    ]
+    correct = [float(p.type is g.type) for g, p, _ in matched]
+    n_gt = len(scores)
+    return _KinematicScores(
+        type_acc=sum(correct) / n_gt if n_gt else math.nan,
+        axis_err=_mean([s.axis_err for s in scores if s.axis_err is not None]),
+        pivot_err=_mean([s.pivot_err for s in scores if s.pivot_err is not None]),
+        miou=_mean([s.iou for s in scores]),
+        type_acc_matched=_mean(correct),
+        axis_err_matched=_mean(
+            [s.axis_err for g, p, s in matched if g.type.movable and p.type.movable]
+        ),
+        pivot_err_matched=_mean(
+            [s.pivot_err for g, p, s in matched if g.type.angular and p.type.angular]
+        ),
+    )
+
+
+def _visible_spurious(matching: Matching, pred_of_point: np.ndarray, n_pred: int) -> int:
+    """Unmatched predicted parts that at least one observation point is assigned
+    to (a hidden one is not counted, like the true parts left out).
+
+    Args:
+        pred_of_point: (M,) int, index of each point's predicted part, or -1.
+    """
+    size = np.bincount(pred_of_point[pred_of_point >= 0], minlength=n_pred)
+    return sum(1 for p in matching.spurious if size[p] > 0)
