@@ -31,7 +31,7 @@ its mirror image through the network in one batch of two, and the merge.
 re-observing it through the training fuser first. ``foreign 150k`` is the
 whole ``reconstruct`` (the shipped settings: mirror and re-observation on) of
 a mesh another mesher made: the cabinet's staircase marching-cubes surface
-(``objectrec.data.meshers.mc``), subdivided to at least 150,000 faces."""
+(``objectrec.data.meshers.mc``), subdivided and decimated to 150,000 faces."""
 
 
 def _rss_mib() -> float:
@@ -43,13 +43,13 @@ def _foreign(obj):
     import trimesh
 
     from objectrec.data.meshers import mc
-    from objectrec.data.observation import ObservationConfig
+    from objectrec.data.observation import ObservationConfig, decimate
 
     mesh = mc(obj, ObservationConfig(), seed=0).mesh
     mesh = trimesh.Trimesh(mesh.vertices, mesh.faces, process=False)
     while len(mesh.faces) < 150_000:
         mesh = mesh.subdivide()
-    return mesh
+    return decimate(mesh, 150_000)
 
 
 def _run_case(case: str, checkpoint: str | None, points: int, threads: int, reps: int) -> dict:
