@@ -30,9 +30,7 @@ def save_obj(mesh: trimesh.Trimesh, path: str | os.PathLike) -> Path:
     return path
 
 
-def check_mesh(
-    mesh: object, where: str, error: type[Exception] = FormatError
-) -> trimesh.Trimesh:
+def check_mesh(mesh: object, where: str, error: type[Exception] = FormatError) -> trimesh.Trimesh:
     """``mesh`` if it is a usable triangle mesh, else ``error`` naming ``where`` and the fault."""
     if not isinstance(mesh, trimesh.Trimesh):
         raise error(f"{where}: expected a triangle mesh, got {type(mesh).__name__}")
