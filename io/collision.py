@@ -41,6 +41,7 @@ from .kinematics import forward_kinematics
 from .model import ArticulatedObject, Link
 
 __all__ = [
+    "MAX_HULL_VERTICES",
     "CollisionConfig",
     "collision_pieces",
     "convex_hull",
@@ -92,12 +93,17 @@ class CollisionConfig:
             raise ValueError(f"collision time_budget must be > 0 seconds, got {self.time_budget}")
 
 
+MAX_HULL_VERTICES = 255
+"""Vertices a convex piece may have: PhysX (Isaac Sim) takes at most 255 per convex mesh."""
+
+
 def convex_hull(mesh: trimesh.Trimesh) -> trimesh.Trimesh:
-    """The convex hull of ``mesh``; a flat mesh gets a 1 mm thick box instead."""
+    """The convex hull of ``mesh`` with at most :data:`MAX_HULL_VERTICES`
+    vertices; a flat mesh gets a 1 mm thick box instead."""
     try:
         hull = mesh.convex_hull
         if hull.volume > 1e-12:
-            return hull
+            return _at_most(hull, MAX_HULL_VERTICES)
     except Exception as e:  # qhull fails on flat or tiny point sets
         log.debug("convex hull failed (%s); using a thin box", e)
     lo, hi = mesh.bounds
@@ -105,6 +111,21 @@ def convex_hull(mesh: trimesh.Trimesh) -> trimesh.Trimesh:
     return trimesh.creation.box(
         extents=extents, transform=trimesh.transformations.translation_matrix((lo + hi) / 2)
     )
+
+
+def _at_most(hull: trimesh.Trimesh, count: int) -> trimesh.Trimesh:
+    """``hull`` itself, or the hull of ``count`` of its vertices spread over it
+    (farthest-point sampling from the vertex farthest from the centre:
+    deterministic, and inside the original hull)."""
+    v = np.asarray(hull.vertices)
+    if len(v) <= count:
+        return hull
+    chosen = [int(np.argmax(np.linalg.norm(v - v.mean(0), axis=1)))]
+    gap = np.linalg.norm(v - v[chosen[0]], axis=1)
+    for _ in range(count - 1):
+        chosen.append(int(np.argmax(gap)))
+        gap = np.minimum(gap, np.linalg.norm(v - v[chosen[-1]], axis=1))
+    return trimesh.convex.convex_hull(v[chosen])
 
 
 def _key(mesh: trimesh.Trimesh, config: CollisionConfig) -> str:

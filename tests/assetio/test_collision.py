@@ -117,3 +117,16 @@ def test_overlapping_pairs_skip_parent_child():
     adjacent = {frozenset((j.parent, j.child)) for j in obj.joints}
     for pair in collision.overlapping_pairs(obj):
         assert frozenset(pair) not in adjacent
+
+
+def test_a_hull_keeps_at_most_255_vertices_and_stays_inside():
+    from assetio.collision import MAX_HULL_VERTICES, convex_hull
+
+    sphere = trimesh.creation.icosphere(subdivisions=5)  # 10,242 vertices, all on its hull
+    hull = convex_hull(sphere)
+    assert len(hull.vertices) <= MAX_HULL_VERTICES and hull.is_convex
+    assert hull.volume == pytest.approx(sphere.volume, rel=0.03)  # still the sphere
+    assert np.all(np.linalg.norm(hull.vertices, axis=1) <= 1 + 1e-9)  # inside it
+    assert np.array_equal(convex_hull(sphere).vertices, hull.vertices)  # deterministic
+    box = trimesh.creation.box()
+    assert len(convex_hull(box).vertices) == 8  # a small hull is kept as it is
