@@ -13,6 +13,8 @@ A reconstructor may describe its result in the returned object's
 - ``"cleaning"`` (:data:`CLEANING_KEY`): ``{what: count}`` of what it removed
   from the mesh before looking at it (duplicate vertices, zero-area faces,
   floaters; the result keeps every face of the input all the same).
+- ``"level_degrees"`` (:data:`LEVEL_KEY`): the turn about +Z that laid the
+  mesh square before it was read.
 """
 
 from __future__ import annotations
@@ -29,6 +31,7 @@ from .errors import ObjectrecError
 __all__ = [
     "CLEANING_KEY",
     "CONFIDENCE_KEY",
+    "LEVEL_KEY",
     "POINT_LABELS_KEY",
     "PREDICTED_CATEGORY_KEY",
     "PointLabels",
@@ -49,6 +52,10 @@ PREDICTED_CATEGORY_KEY = "predicted_category"
 CLEANING_KEY = "cleaning"
 """``metadata[CLEANING_KEY]``: ``{what: count}`` removed from the network's view of the mesh."""
 
+LEVEL_KEY = "level_degrees"
+"""``metadata[LEVEL_KEY]``: the turn about +Z (degrees) that laid the mesh
+square before the network read it (0.0 if none)."""
+
 
 class PointLabels(TypedDict):
     """Labelled surface points of a result, in the input mesh's frame."""
@@ -66,6 +73,7 @@ class ResultMetadata(TypedDict, total=False):
     point_labels: PointLabels
     predicted_category: str
     cleaning: dict[str, int]
+    level_degrees: float
 
 
 class ReconstructionError(ObjectrecError):

@@ -28,6 +28,7 @@ from objectrec.model.settings import ReconstructorConfig
 from objectrec.protocol import (
     CLEANING_KEY,
     CONFIDENCE_KEY,
+    LEVEL_KEY,
     POINT_LABELS_KEY,
     PREDICTED_CATEGORY_KEY,
 )
@@ -102,6 +103,7 @@ def test_structure_in_the_input_frame(random_net, cabinet):
     assert set(obj.metadata) == {
         CLEANING_KEY,
         CONFIDENCE_KEY,
+        LEVEL_KEY,
         POINT_LABELS_KEY,
         PREDICTED_CATEGORY_KEY,
     }
