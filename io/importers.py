@@ -55,6 +55,7 @@ import trimesh
 
 from .errors import PoseError, SceneError
 from .naming import safe_names
+from .scene import read_json
 from .transforms import quat_wxyz, rotation_from_quat
 
 __all__ = ["CAMERA_TO_WORLD", "GLB_TO_ZUP", "import_midi", "import_sam3d"]
@@ -98,13 +99,16 @@ def _write_scene(out: Path, name: str, objects: list[dict], meshes: dict, extra:
 
 def _pose_file(path: Path) -> tuple[np.ndarray, np.ndarray, float]:
     where = path.name
-    try:
-        data = json.loads(path.read_text())
-    except (OSError, json.JSONDecodeError) as e:
-        raise SceneError(f"{where}: cannot read the pose ({e})") from e
+    data = read_json(path)  # strictly, as scene.json
+    if not isinstance(data, dict):
+        raise SceneError(f"{where}: expected an object of rotation, translation and scale")
     missing = [k for k in ("rotation", "translation", "scale") if k not in data]
     if missing:
         raise SceneError(f"{where}: missing {', '.join(missing)}")
+    for key in ("rotation", "translation", "scale"):
+        values = data[key] if isinstance(data[key], list) else [data[key]]
+        if not all(isinstance(v, int | float) and not isinstance(v, bool) for v in values):
+            raise SceneError(f"{where}: {key} must be a number or a list of numbers")
     try:
         R = rotation_from_quat(data["rotation"], f"{where}: rotation")
     except PoseError as e:

@@ -55,6 +55,11 @@ def _console():
     return Console(stderr=True)
 
 
+def _one_line(e: BaseException) -> str:
+    """``e``'s message on one line (a message may quote a file's text or a traceback's)."""
+    return " ".join(str(e).split())
+
+
 # -- build ---------------------------------------------------------------------------------------
 
 
@@ -194,7 +199,7 @@ def _cmd_build(args) -> int:
             return _build_one(args, options)
         return _build_many(args, options)
     except SceneError as e:
-        print(f"scenekit build: {e}", file=sys.stderr)
+        print(f"scenekit build: {_one_line(e)}", file=sys.stderr)
         return EXIT_INPUT
     except RegistryError as e:  # the reconstructor's name or its options
         print(f"scenekit build: {e}", file=sys.stderr)
@@ -485,7 +490,9 @@ def main(argv: list[str] | None = None) -> int:
         if args.verbose:
             raise
         print(
-            f"scenekit {args.command}: {type(e).__name__}: {e} (run with -v for details)",
+            f"scenekit {args.command}: internal error, a bug in scenekit: "
+            f"{type(e).__name__}: {_one_line(e)} (please report it as a scenekit issue, "
+            "with the command and its output run again with -v)",
             file=sys.stderr,
         )
         return EXIT_ERROR

@@ -39,3 +39,23 @@ def test_bad_command_line_exits_2():
     with pytest.raises(SystemExit) as e:
         main(["export-example", "sofa", "-o", "x"])
     assert e.value.code == 2
+
+
+def test_an_unexpected_error_is_a_one_line_bug_report(tmp_path, capsys, monkeypatch):
+    import assetio.scene
+
+    def broken(path):
+        raise RuntimeError("boom\n  in the middle")
+
+    monkeypatch.setattr(assetio.scene, "load_scene", broken)
+    out = tmp_path / "out"
+    assert main(["build", str(tmp_path / "scene.json"), "-o", str(out)]) == 1
+    err = capsys.readouterr().err
+    assert err == (
+        "scenekit build: internal error, a bug in scenekit: RuntimeError: boom in the middle "
+        "(please report it as a scenekit issue, with the command and its output run again "
+        "with -v)\n"
+    )
+    assert not out.exists()
+    with pytest.raises(RuntimeError, match="boom"):  # -v: the traceback, for the report
+        main(["-v", "build", str(tmp_path / "scene.json"), "-o", str(out)])

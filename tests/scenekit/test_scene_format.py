@@ -33,6 +33,7 @@ def _scene(**obj):
         ({"pose": {"translation": [0, 0]}}, "pose.translation: List should have at least 3"),
         ({"articulated": "maybe"}, "objects\\[0\\].articulated"),
         ({"physics": {"density": 0}}, "physics.density: Input should be greater than 0"),
+        ({"physics": {"density": 0.5}}, "physics.density: .* greater than or equal to 1"),
         ({"id": "has space"}, "objects\\[0\\].id: String should match"),
     ],
 )
