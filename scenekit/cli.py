@@ -216,18 +216,23 @@ def _cmd_validate(args) -> int:
     from .validate import validate_stage
 
     try:
-        verdicts = validate_stage(args.stage, seconds=args.seconds)
+        verdict = validate_stage(args.stage, seconds=args.seconds)
     except (FileNotFoundError, ValueError) as e:
         print(f"scenekit validate: {e}", file=sys.stderr)
         return EXIT_INPUT
+    mark = {True: "ok", False: "FAIL", None: "-"}  # None: not run
     table = Table(title=str(args.stage))
     for col in ("object", "usd", "physics", "newton", "verdict", "notes"):
         table.add_column(col)
-    for v in verdicts:
-        marks = [("ok" if v.checks.get(c) else "FAIL") for c in ("usd", "physics", "newton")]
-        table.add_row(v.id, *marks, "pass" if v.ok else "FAIL", "; ".join(v.notes[:3]))
-    Console().print(table)
-    return EXIT_OK if all(v.ok for v in verdicts) else EXIT_INVALID
+    for v in verdict.objects:
+        marks = [mark[v.checks.get(c)] for c in ("usd", "physics", "newton")]
+        status = "pass" if v.ok else "FAIL" if v.failed else "-"
+        table.add_row(v.id, *marks, status, "; ".join(v.notes[:3]))
+    if verdict.objects:
+        Console().print(table)
+    for problem in verdict.problems:  # the stage as a whole, once
+        print(f"scenekit validate: {verdict.path}: {problem}", file=sys.stderr)
+    return EXIT_OK if verdict.ok else EXIT_INVALID
 
 
 def _cmd_info(args) -> int:

@@ -3,45 +3,87 @@
 Per object under ``/World/Objects``, three checks:
 
 1. ``usd``: UsdValidation's registered validators report no error on its prims;
-2. ``physics``: the UsdPhysics parser finds its articulation (for objects
-   with joints) and every one of its joints connects two of its bodies;
-3. ``newton``: the stage loads in Newton and is simulated for ``seconds``
-   with each articulated object's movable joint of the largest travel (the
-   first by path among equals) driven toward a target inside its limits
-   (gains critically damped from the moving part's mass): poses stay
-   finite, the driven joint gets at least halfway to its target, and every
-   body welded to the world (fixed-base roots) stays within 1 cm.
+2. ``physics``: what the simulators reject, read from the stage before any
+   simulation (:func:`object_problems`): mass, centre of mass and inertia
+   finite and positive, joint axes ``X``/``Y``/``Z``, every joint's body0/body1
+   naming one rigid body that exists (body0 empty: the world), a fixed-base
+   object's weld to the world, meshes whose face indices name their points,
+   convex pieces of at most ``MAX_HULL_VERTICES`` points; and the UsdPhysics
+   parser finds its articulation (for objects with joints) and every one of
+   its joints connects two of its bodies;
+3. ``newton``: the objects that passed 1 and 2 are loaded in Newton and
+   simulated for ``seconds`` with each articulated object's movable joint of
+   the largest travel (the first by path among equals) driven toward a target
+   inside its limits (gains critically damped from the moving part's mass):
+   poses stay finite, the driven joint gets at least halfway to its target,
+   and every body welded to the world (fixed-base roots) stays within 1 cm.
 
-The verdict per object is ``pass`` only when all three pass.
+An object's verdict is ``pass`` only when all three pass; a check that was
+not run (``newton`` for an object that failed 1 or 2, or when Newton cannot
+load the stage) is ``None``. What concerns the whole stage, an empty stage or
+one Newton cannot load, is one entry of :attr:`StageVerdict.problems`, not a
+failure of every object.
 """
 
 from __future__ import annotations
 
 import math
 import os
+import tempfile
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 
-__all__ = ["ObjectVerdict", "validate_stage"]
+__all__ = ["ObjectVerdict", "StageVerdict", "validate_stage"]
 
 _ROOT = "/World/Objects"
 
 _LEVER_M = 0.3
 """Distance of a hinged part's mass from its axis, for drive gains and travel (m)."""
 
+_AXES = ("X", "Y", "Z")
+
 
 @dataclass
 class ObjectVerdict:
-    """What validation found for one object."""
+    """What validation found for one object.
+
+    ``checks``: check name -> True (passed), False (failed) or None (not run).
+    """
 
     id: str
-    checks: dict[str, bool] = field(default_factory=dict)
+    checks: dict[str, bool | None] = field(default_factory=dict)
     notes: list[str] = field(default_factory=list)
     driven: dict[str, float] | None = None  # joint path, target, reached
 
     @property
     def ok(self) -> bool:
-        return bool(self.checks) and all(self.checks.values())
+        return bool(self.checks) and all(c is True for c in self.checks.values())
+
+    @property
+    def failed(self) -> bool:
+        """Some check ran and failed (an object merely unchecked is neither ok nor failed)."""
+        return any(c is False for c in self.checks.values())
+
+
+@dataclass
+class StageVerdict:
+    """What validation found for a stage: a verdict per object, and what
+    concerns the stage as a whole (no objects; Newton cannot load it), once.
+
+    Iterating gives the object verdicts.
+    """
+
+    path: Path
+    objects: list[ObjectVerdict] = field(default_factory=list)
+    problems: list[str] = field(default_factory=list)
+
+    @property
+    def ok(self) -> bool:
+        return bool(self.objects) and not self.problems and all(o.ok for o in self.objects)
+
+    def __iter__(self) -> Iterator[ObjectVerdict]:
+        return iter(self.objects)
 
 
 def _usd_errors(stage) -> list:
@@ -66,7 +108,7 @@ def _drive_target(lower: float | None, upper: float | None, angular: bool) -> fl
     return 0.5 * span_end if angular else 0.6 * span_end
 
 
-def validate_stage(path: str | os.PathLike, seconds: float = 1.0) -> list[ObjectVerdict]:
+def validate_stage(path: str | os.PathLike, seconds: float = 1.0) -> StageVerdict:
     """Check every object of the stage at ``path`` (see the module doc)."""
     from pxr import Tf, Usd, UsdPhysics
 
@@ -88,12 +130,17 @@ def validate_stage(path: str | os.PathLike, seconds: float = 1.0) -> list[Object
     if not root:
         raise ValueError(f"{path}: no {_ROOT} (not a scenekit stage)")
     verdicts = {p.GetName(): ObjectVerdict(id=p.GetName()) for p in root.GetChildren()}
+    if not verdicts:
+        return StageVerdict(path, problems=[f"no objects under {_ROOT} (an empty stage)"])
 
     errors = _usd_errors(stage)
     for v in verdicts.values():
         mine = [e for e in errors if any(p.startswith(f"{_ROOT}/{v.id}") for p in _error_paths(e))]
         v.checks["usd"] = not mine
         v.notes += [e.GetMessage() for e in mine[:3]]
+    static = {i: _object_problems(stage, root.GetChild(i)) for i in verdicts}
+    for i, v in verdicts.items():
+        v.notes += static[i]
 
     parsed = UsdPhysics.UsdPhysicsLoadStageFromPrimRange(stage, ["/World"])
     articulations = {str(p) for p in parsed.get(UsdPhysics.ObjectType.Articulation, ([], []))[0]}
@@ -121,7 +168,7 @@ def validate_stage(path: str | os.PathLike, seconds: float = 1.0) -> list[Object
             if str(desc.body1) not in bodies or (ends[0] and ends[0] not in bodies | {""}):
                 ok = False
                 v.notes.append(f"{p}: body0/body1 {ends} are not rigid bodies")
-        v.checks["physics"] = ok
+        v.checks["physics"] = ok and not static[v.id]
         anchored[v.id] = [
             str(d.body1)
             for d in (d for k, d in mine.values() if k == UsdPhysics.ObjectType.FixedJoint)
@@ -136,8 +183,133 @@ def validate_stage(path: str | os.PathLike, seconds: float = 1.0) -> list[Object
             target = _drive_target(lo, hi, angular)
             drives[v.id] = (p, target, angular, _moving_mass(stage, str(movable[p][1].body1)))
 
-    _simulate(path, verdicts, drives, anchored, seconds)
-    return list(verdicts.values())
+    problems = _simulate(path, stage, verdicts, drives, anchored, seconds)
+    return StageVerdict(path, list(verdicts.values()), problems)
+
+
+def _object_problems(stage, obj) -> list[str]:
+    """What a simulator would reject in the object at prim ``obj``, read from
+    the stage alone, each as "<prim below the object>: <what>" (see the module doc)."""
+    from pxr import Usd, UsdGeom, UsdPhysics
+
+    prims = list(Usd.PrimRange(obj))
+    bodies = {p.GetPath() for p in prims if p.HasAPI(UsdPhysics.RigidBodyAPI)}
+    problems: list[str] = []
+    welded, movable = False, False
+    for prim in prims:
+        below = prim.GetPath().MakeRelativePath(obj.GetPath())
+        where = obj.GetName() if prim == obj else str(below)
+        found: list[str] = []
+        if prim.IsA(UsdGeom.Xformable):
+            m = UsdGeom.Xformable(prim).GetLocalTransformation()
+            if not all(math.isfinite(c) for row in m for c in row):
+                found.append("its transform is not finite")
+        if prim.HasAPI(UsdPhysics.MassAPI):
+            found += _mass_problems(UsdPhysics.MassAPI(prim))
+        if prim.IsA(UsdPhysics.Joint):
+            found += _joint_problems(stage, prim, bodies)
+            weld = prim.IsA(UsdPhysics.FixedJoint) and _is_world_weld(prim, bodies)
+            welded = welded or (weld and not found)
+            movable = movable or not prim.IsA(UsdPhysics.FixedJoint)
+        if prim.IsA(UsdGeom.Mesh):
+            found += _mesh_problems(UsdGeom.Mesh(prim), prim.HasAPI(UsdPhysics.CollisionAPI))
+        problems += [f"{where}: {p}" for p in found]
+    marker = obj.GetAttribute("scenekit:fixedBase")
+    if marker and marker.HasAuthoredValue():
+        fixed_base, why = bool(marker.Get()), "scenekit:fixedBase is true"
+    else:  # io/usd.py roots an object without movable joints only when it welds it
+        fixed_base = obj.HasAPI(UsdPhysics.ArticulationRootAPI) and not movable
+        why = "an articulation root without movable joints is fixed-base"
+    if fixed_base and not welded:
+        problems.append(f"joints/root: no weld to the world, yet {why}")
+    return problems
+
+
+def _positive(x) -> bool:
+    return x is not None and math.isfinite(x) and x > 0
+
+
+def _mass_problems(api) -> list[str]:
+    """Authored mass, inertia, centre of mass and principal axes a simulator rejects."""
+    out = []
+    mass = api.GetMassAttr()
+    if mass.HasAuthoredValue() and not _positive(mass.Get()):
+        out.append(f"mass {mass.Get()} kg (must be finite and positive)")
+    inertia = api.GetDiagonalInertiaAttr()
+    if inertia.HasAuthoredValue() and not all(_positive(c) for c in inertia.Get()):
+        out.append(f"diagonal inertia {tuple(inertia.Get())} (must be finite and positive)")
+    com = api.GetCenterOfMassAttr()
+    if com.HasAuthoredValue() and not all(math.isfinite(c) for c in com.Get()):
+        out.append(f"centre of mass {tuple(com.Get())} is not finite")
+    axes = api.GetPrincipalAxesAttr()
+    if axes.HasAuthoredValue():
+        q = axes.Get()
+        parts = [q.GetReal(), *q.GetImaginary()]
+        if not all(math.isfinite(c) for c in parts) or not any(parts):
+            out.append(f"principal axes {tuple(parts)} are not a rotation")
+    return out
+
+
+def _joint_problems(stage, prim, bodies) -> list[str]:
+    """An axis token other than X, Y, Z; body0/body1 that name more than one
+    prim, no prim, or no rigid body of the object; body1 missing; body0 = body1."""
+    from pxr import UsdPhysics
+
+    out = []
+    if prim.IsA(UsdPhysics.RevoluteJoint) or prim.IsA(UsdPhysics.PrismaticJoint):
+        axis = prim.GetAttribute("physics:axis").Get()
+        if axis not in _AXES:
+            out.append(f"axis {axis!r} (must be X, Y or Z)")
+    joint = UsdPhysics.Joint(prim)
+    ends = {}
+    for end, rel in (("body0", joint.GetBody0Rel()), ("body1", joint.GetBody1Rel())):
+        targets = rel.GetTargets()
+        if len(targets) > 1:
+            out.append(f"{end} names {len(targets)} prims (one body, or none for the world)")
+        elif targets and not stage.GetPrimAtPath(targets[0]):
+            out.append(f"{end} <{targets[0]}> names no prim")
+        elif targets and targets[0] not in bodies:
+            out.append(f"{end} <{targets[0]}> is not a rigid body of this object")
+        ends[end] = targets[0] if len(targets) == 1 else None
+    if not joint.GetBody1Rel().GetTargets():
+        out.append("body1 names no body")
+    elif ends["body0"] is not None and ends["body0"] == ends["body1"]:
+        out.append("body0 and body1 are the same body")
+    return out
+
+
+def _is_world_weld(prim, bodies) -> bool:
+    """A fixed joint from the world (body0 empty) to one of the object's bodies."""
+    from pxr import UsdPhysics
+
+    joint = UsdPhysics.Joint(prim)
+    body1 = joint.GetBody1Rel().GetTargets()
+    return not joint.GetBody0Rel().GetTargets() and len(body1) == 1 and body1[0] in bodies
+
+
+def _mesh_problems(mesh, collision: bool) -> list[str]:
+    """Non-finite points, face indices outside the points, face counts that do
+    not add up to the indices; a collision (convex) piece over MAX_HULL_VERTICES points."""
+    import numpy as np
+
+    from assetio.collision import MAX_HULL_VERTICES
+
+    points = np.asarray(mesh.GetPointsAttr().Get() or [], dtype=np.float64).reshape(-1, 3)
+    indices = np.asarray(mesh.GetFaceVertexIndicesAttr().Get() or [], dtype=np.int64)
+    counts = np.asarray(mesh.GetFaceVertexCountsAttr().Get() or [], dtype=np.int64)
+    out = []
+    if not np.isfinite(points).all():
+        out.append("points are not finite")
+    outside = indices[(indices < 0) | (indices >= len(points))]
+    if outside.size:
+        out.append(f"face vertex index {outside[0]} outside its {len(points)} points")
+    if counts.sum() != indices.size:
+        out.append(f"face vertex counts add up to {counts.sum()}, not its {indices.size} indices")
+    elif (counts < 3).any():
+        out.append("a face of fewer than 3 vertices")
+    if collision and len(points) > MAX_HULL_VERTICES:
+        out.append(f"{len(points)} points in a convex piece (at most {MAX_HULL_VERTICES})")
+    return out
 
 
 def _range(kind, desc) -> tuple[bool, float | None, float | None]:
@@ -170,9 +342,19 @@ def _moving_mass(stage, body: str) -> float:
     return float(mass) if mass and mass > 0 else 1.0
 
 
-def _simulate(path, verdicts, drives, anchored, seconds) -> None:
+def _simulate(path, stage, verdicts, drives, anchored, seconds) -> list[str]:
+    """Drive in Newton the objects that passed the checks before it (the others
+    are left out of a flattened copy, their ``newton`` check None); returns
+    what concerns the stage as a whole: that Newton cannot load or run it."""
     from assetio.sim import drive_newton
 
+    left_out = sorted(i for i, v in verdicts.items() if v.failed)
+    run = {i: v for i, v in verdicts.items() if i not in left_out}
+    for v in verdicts.values():
+        v.checks["newton"] = None
+    if not run:
+        return []
+    drives = {i: d for i, d in drives.items() if i in run}
     targets = {p: t for p, t, _, _ in drives.values()}
     # Critically damped at 2 Hz for the moving body's mass (taken _LEVER_M
     # from a hinge): stiff enough to move it within a second, never violent.
@@ -182,14 +364,17 @@ def _simulate(path, verdicts, drives, anchored, seconds) -> None:
         inertia = mass * _LEVER_M**2 if angular else mass
         ke = inertia * omega**2
         gains[p] = (ke, 2.0 * math.sqrt(ke * inertia))
-    try:
-        result = drive_newton(path, targets, gains, seconds=seconds)
-    except Exception as e:  # Newton rejects the stage: every object fails
-        for v in verdicts.values():
-            v.checks["newton"] = False
-            v.notes.append(f"newton: {type(e).__name__}: {e}")
-        return
-    for v in verdicts.values():
+    with tempfile.TemporaryDirectory(prefix="scenekit-validate-") as tmp:
+        try:
+            stage_path = _without(stage, left_out, Path(tmp)) if left_out else path
+            result = drive_newton(stage_path, targets, gains, seconds=seconds)
+        except Exception as e:  # Newton rejects the stage: one verdict, not one per object
+            without = f" (left out, failing the checks before it: {', '.join(left_out)})"
+            return [
+                f"newton cannot load or simulate the stage{without if left_out else ''}: "
+                f"{type(e).__name__}: {e}"
+            ]
+    for v in run.values():
         prefix = f"{_ROOT}/{v.id}/"
         ok = result.finite
         if not result.finite:
@@ -208,3 +393,17 @@ def _simulate(path, verdicts, drives, anchored, seconds) -> None:
                 ok = False
                 v.notes.append(f"newton: {b} is fixed to the world but moved {drifts[b]:.3f} m")
         v.checks["newton"] = bool(ok)
+    return []
+
+
+def _without(stage, ids: list[str], folder: Path) -> Path:
+    """The stage flattened into ``folder`` without the objects ``ids``."""
+    from pxr import Usd
+
+    layer = stage.Flatten()
+    flat = Usd.Stage.Open(layer)
+    for i in ids:
+        flat.RemovePrim(f"{_ROOT}/{i}")
+    out = folder / "stage.usda"
+    layer.Export(str(out))
+    return out

@@ -89,3 +89,206 @@ def test_a_build_folder_and_bad_paths(stage, tmp_path, capsys):
     assert "cannot open as a USD stage" in capsys.readouterr().err
     assert main(["validate", str(tmp_path / "missing.usda")]) == EXIT_INPUT
     assert "no such file" in capsys.readouterr().err
+
+
+# -- what the simulators reject, one corruption of the built stage each ---------------------------
+
+O = "/World/Objects"
+
+
+def _corrupt(stage, folder, edit):
+    from pxr import Usd
+
+    copy = folder / "corrupt.usda"
+    s = Usd.Stage.Open(str(stage))  # held: the layer handle is weak
+    s.GetRootLayer().Export(str(copy))
+    s = Usd.Stage.Open(str(copy))
+    edit(s)
+    s.GetRootLayer().Save()
+    return copy
+
+
+def _mass(body, value):
+    def edit(s):
+        from pxr import UsdPhysics
+
+        UsdPhysics.MassAPI(s.GetPrimAtPath(f"{O}/{body}")).GetMassAttr().Set(value)
+
+    return edit
+
+
+def _inertia(body, value):
+    def edit(s):
+        from pxr import Gf, UsdPhysics
+
+        api = UsdPhysics.MassAPI(s.GetPrimAtPath(f"{O}/{body}"))
+        api.GetDiagonalInertiaAttr().Set(Gf.Vec3f(*value))
+
+    return edit
+
+
+def _axis_w(s):
+    s.GetPrimAtPath(f"{O}/lap/joints/lid_hinge").GetAttribute("physics:axis").Set("W")
+
+
+def _body(end, targets):
+    def edit(s):
+        from pxr import Sdf, UsdPhysics
+
+        joint = UsdPhysics.Joint(s.GetPrimAtPath(f"{O}/lap/joints/lid_hinge"))
+        rel = joint.GetBody0Rel() if end == 0 else joint.GetBody1Rel()
+        rel.SetTargets([Sdf.Path(t) for t in targets])
+
+    return edit
+
+
+def _no_weld(s):
+    s.RemovePrim(f"{O}/door/joints/root")
+
+
+def _no_weld_marked(s):
+    from pxr import Sdf
+
+    cab = s.GetPrimAtPath(f"{O}/cab")
+    cab.CreateAttribute("scenekit:fixedBase", Sdf.ValueTypeNames.Bool).Set(True)
+    s.RemovePrim(f"{O}/cab/joints/root")
+
+
+def _hull_of(n):
+    def edit(s):
+        import numpy as np
+        from pxr import UsdGeom, Vt
+
+        points = np.random.default_rng(0).normal(size=(n, 3))
+        points *= 0.3 / np.linalg.norm(points, axis=1, keepdims=True)
+        mesh = UsdGeom.Mesh(s.GetPrimAtPath(f"{O}/door/base/collision_0"))
+        mesh.GetPointsAttr().Set(Vt.Vec3fArray.FromNumpy(points.astype(np.float32)))
+
+    return edit
+
+
+def _face_index_minus_one(s):
+    from pxr import UsdGeom
+
+    mesh = UsdGeom.Mesh(s.GetPrimAtPath(f"{O}/door/base/collision_0"))
+    indices = list(mesh.GetFaceVertexIndicesAttr().Get())
+    mesh.GetFaceVertexIndicesAttr().Set([-1, *indices[1:]])
+
+
+nan, inf = float("nan"), float("inf")
+POSITIVE = "(must be finite and positive)"
+LID = "joints/lid_hinge"
+CORRUPTIONS = {  # name: (edit, object, note)
+    "error_mass_nan": (_mass("cab/body", nan), "cab", f"body: mass nan kg {POSITIVE}"),
+    "error_mass_inf": (_mass("cab/body", inf), "cab", f"body: mass inf kg {POSITIVE}"),
+    "error_mass_zero": (_mass("lap/lid", 0.0), "lap", f"lid: mass 0.0 kg {POSITIVE}"),
+    "error_inertia_nan": (
+        _inertia("cab/door_left", (nan, 1, 1)),
+        "cab",
+        f"door_left: diagonal inertia (nan, 1.0, 1.0) {POSITIVE}",
+    ),
+    "error_inertia_negative": (
+        _inertia("lap/base", (1, -1, 1)),
+        "lap",
+        f"base: diagonal inertia (1.0, -1.0, 1.0) {POSITIVE}",
+    ),
+    "error_axis_w": (_axis_w, "lap", f"{LID}: axis 'W' (must be X, Y or Z)"),
+    "error_body1_dangling": (
+        _body(1, [f"{O}/lap/nowhere"]),
+        "lap",
+        f"{LID}: body1 <{O}/lap/nowhere> names no prim",
+    ),
+    "error_body0_dangling": (
+        _body(0, [f"{O}/lap/nowhere"]),
+        "lap",
+        f"{LID}: body0 <{O}/lap/nowhere> names no prim",
+    ),
+    "error_body1_missing": (_body(1, []), "lap", f"{LID}: body1 names no body"),
+    "error_body1_not_a_body": (
+        _body(1, [f"{O}/lap/joints"]),
+        "lap",
+        f"{LID}: body1 <{O}/lap/joints> is not a rigid body of this object",
+    ),
+    "error_bodies_the_same": (
+        _body(0, [f"{O}/lap/lid"]),
+        "lap",
+        f"{LID}: body0 and body1 are the same body",
+    ),
+    "error_weld_deleted": (
+        _no_weld,
+        "door",
+        "joints/root: no weld to the world, yet an articulation root without movable joints"
+        " is fixed-base",
+    ),
+    "error_weld_deleted_marked": (
+        _no_weld_marked,
+        "cab",
+        "joints/root: no weld to the world, yet scenekit:fixedBase is true",
+    ),
+    "error_hull_256_points": (
+        _hull_of(256),
+        "door",
+        "base/collision_0: 256 points in a convex piece (at most 255)",
+    ),
+    "error_face_index_minus_one": (
+        _face_index_minus_one,
+        "door",
+        "base/collision_0: face vertex index -1 outside its 12 points",
+    ),
+}
+
+
+@pytest.mark.parametrize("case", sorted(CORRUPTIONS))
+def test_what_simulators_reject_fails_its_object_only(stage, tmp_path, case):
+    """Read from the stage before Newton: the object fails ``physics`` with a
+    located reason and is left out of the simulation; the others still pass."""
+    edit, bad, note = CORRUPTIONS[case]
+    path = _corrupt(stage, tmp_path, edit)
+    verdict = validate_stage(path)
+    objects = {v.id: v for v in verdict}
+    assert note in objects[bad].notes, objects[bad].notes
+    assert objects[bad].checks["physics"] is False and objects[bad].checks["newton"] is None
+    for v in objects.values():
+        assert v.id == bad or v.ok, (v.id, v.checks, v.notes)
+    assert verdict.problems == [] and not verdict.ok
+    assert main(["validate", str(path)]) == EXIT_INVALID
+
+
+def test_a_hull_of_255_points_passes(stage, tmp_path):
+    verdict = validate_stage(_corrupt(stage, tmp_path, _hull_of(255)))
+    assert verdict.ok, [(v.id, v.notes) for v in verdict]
+
+
+def test_an_empty_stage_exits_5(stage, tmp_path, capsys):
+    def empty(s):
+        for prim in s.GetPrimAtPath(O).GetChildren():
+            s.RemovePrim(prim.GetPath())
+
+    path = _corrupt(stage, tmp_path, empty)
+    verdict = validate_stage(path)
+    assert verdict.objects == [] and not verdict.ok
+    assert verdict.problems == [f"no objects under {O} (an empty stage)"]
+    assert main(["validate", str(path)]) == EXIT_INVALID
+    assert f"{path}: no objects under {O} (an empty stage)" in capsys.readouterr().err
+
+
+def test_a_stage_newton_cannot_load_is_one_failure(stage, tmp_path, capsys):
+    """A loop of joints in the laptop (which Newton refuses): one failure of
+    the stage, no object failed, none passed."""
+
+    def loop(s):
+        from pxr import Sdf, UsdPhysics
+
+        extra = UsdPhysics.RevoluteJoint.Define(s, f"{O}/lap/joints/extra")
+        extra.CreateBody0Rel().SetTargets([Sdf.Path(f"{O}/lap/lid")])
+        extra.CreateBody1Rel().SetTargets([Sdf.Path(f"{O}/lap/base")])
+
+    path = _corrupt(stage, tmp_path, loop)
+    verdict = validate_stage(path)
+    assert len(verdict.problems) == 1, verdict.problems
+    assert verdict.problems[0].startswith("newton cannot load or simulate the stage: ValueError: ")
+    for v in verdict:
+        assert v.checks == {"usd": True, "physics": True, "newton": None}, (v.id, v.notes)
+        assert not v.ok and not v.failed
+    assert main(["validate", str(path)]) == EXIT_INVALID
+    assert capsys.readouterr().err.count("newton cannot load") == 1
