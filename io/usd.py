@@ -186,6 +186,9 @@ def _author_object(stage: Usd.Stage, root: Sdf.Path, placed: Placed, options: Us
     prim.CreateAttribute("scenekit:name", Sdf.ValueTypeNames.String).Set(obj.name)
     if obj.category:
         prim.CreateAttribute("scenekit:category", Sdf.ValueTypeNames.String).Set(obj.category)
+    # what the object is meant to be, so that `scenekit validate` can tell a
+    # fixed-base object whose weld is missing from a floating one
+    prim.CreateAttribute("scenekit:fixedBase", Sdf.ValueTypeNames.Bool).Set(bool(placed.fixed_base))
     if obj.is_articulated or placed.fixed_base:
         # a rigid object welded to the world is a one-body articulation: simulators
         # then keep its root joint inside an articulation rather than loose

@@ -23,7 +23,7 @@ Exit codes:
        was written
     4  build finished, but some objects failed to reconstruct and were exported
        rigid (see report.json); --allow-partial turns this into 0
-    5  validate: some object failed a check
+    5  validate: some object failed a check, or the stage is empty or does not load
   130  interrupted (SIGINT, Ctrl-C); nothing was published
   143  terminated (SIGTERM); nothing was published
 

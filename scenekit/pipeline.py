@@ -44,9 +44,7 @@ import trimesh
 
 from assetio import ArticulatedObject, JointType, Link, Placed, place
 from assetio.collision import CollisionConfig, with_collision
-from assetio.errors import SceneError
-from assetio.meshio import load_mesh
-from assetio.scene import Scene, SceneObject, load_scene
+from assetio.scene import Scene, SceneObject, load_object_mesh, load_scene
 from assetio.transforms import quat_wxyz
 from objectrec.protocol import Reconstructor
 
@@ -179,7 +177,7 @@ def build_scene(
     reconstructor = reconstructor or get_reconstructor(
         options.reconstructor, options.device, options.reconstructor_options
     )
-    meshes = {obj.id: _load_mesh(scene, k, obj) for k, obj in enumerate(scene.objects)}
+    meshes = {obj.id: load_object_mesh(scene, k) for k, obj in enumerate(scene.objects)}
 
     built = [
         _build_object(obj, meshes[obj.id], scene.path(obj.mesh), reconstructor, options, progress)
@@ -214,10 +212,6 @@ def _previews(folder: Path, placed: list[Placed], reports: list[ObjectReport]) -
         path = folder / "previews" / f"{p.id}.png"
         preview_sheet(p.object, p.id).save(path)
         report.preview = str(path.relative_to(folder))
-
-
-def _load_mesh(scene: Scene, k: int, obj: SceneObject) -> trimesh.Trimesh:
-    return load_mesh(scene.path(obj.mesh), f"objects[{k}].mesh {obj.mesh!r}", SceneError)
 
 
 def _rigid(obj: SceneObject, mesh: trimesh.Trimesh) -> ArticulatedObject:

@@ -146,11 +146,15 @@ def _no_weld(s):
     s.RemovePrim(f"{O}/door/joints/root")
 
 
-def _no_weld_marked(s):
-    from pxr import Sdf
+def _no_weld_unmarked(s):
+    # a stage written before objects carried scenekit:fixedBase
+    s.GetPrimAtPath(f"{O}/door").RemoveProperty("scenekit:fixedBase")
+    s.RemovePrim(f"{O}/door/joints/root")
 
-    cab = s.GetPrimAtPath(f"{O}/cab")
-    cab.CreateAttribute("scenekit:fixedBase", Sdf.ValueTypeNames.Bool).Set(True)
+
+def _no_weld_marked(s):
+    # the builder marks every fixed-base object, so a cabinet with joints is caught too
+    assert s.GetPrimAtPath(f"{O}/cab").GetAttribute("scenekit:fixedBase").Get() is True
     s.RemovePrim(f"{O}/cab/joints/root")
 
 
@@ -216,6 +220,11 @@ CORRUPTIONS = {  # name: (edit, object, note)
     ),
     "error_weld_deleted": (
         _no_weld,
+        "door",
+        "joints/root: no weld to the world, yet scenekit:fixedBase is true",
+    ),
+    "error_weld_deleted_unmarked": (
+        _no_weld_unmarked,
         "door",
         "joints/root: no weld to the world, yet an articulation root without movable joints"
         " is fixed-base",
