@@ -15,6 +15,9 @@ A reconstructor may describe its result in the returned object's
   floaters; the result keeps every face of the input all the same).
 - ``"level_degrees"`` (:data:`LEVEL_KEY`): the turn about +Z that laid the
   mesh square before it was read.
+- ``"refinement"`` (:data:`REFINEMENT_KEY`): per joint, what
+  :func:`objectrec.refine.refine` changed and whether the joint is physically
+  possible (``scenekit`` writes it to ``report.json``).
 """
 
 from __future__ import annotations
@@ -34,6 +37,7 @@ __all__ = [
     "LEVEL_KEY",
     "POINT_LABELS_KEY",
     "PREDICTED_CATEGORY_KEY",
+    "REFINEMENT_KEY",
     "PointLabels",
     "ReconstructionError",
     "Reconstructor",
@@ -51,6 +55,9 @@ PREDICTED_CATEGORY_KEY = "predicted_category"
 
 CLEANING_KEY = "cleaning"
 """``metadata[CLEANING_KEY]``: ``{what: count}`` removed from the network's view of the mesh."""
+
+REFINEMENT_KEY = "refinement"
+"""``metadata[REFINEMENT_KEY]``: ``{joint name: report}`` of :func:`objectrec.refine.refine`."""
 
 LEVEL_KEY = "level_degrees"
 """``metadata[LEVEL_KEY]``: the turn about +Z (degrees) that laid the mesh
@@ -74,6 +81,7 @@ class ResultMetadata(TypedDict, total=False):
     predicted_category: str
     cleaning: dict[str, int]
     level_degrees: float
+    refinement: dict[str, dict]
 
 
 class ReconstructionError(ObjectrecError):

@@ -13,7 +13,9 @@
 - :mod:`.parts`: the confident queries kept in one tree, the points labelled,
   and one part per separate piece of a row of buttons;
 - :mod:`.assemble`: each face labelled by its nearest point, and the links and
-  joints in the input frame.
+  joints in the input frame;
+- :mod:`objectrec.refine`: every movable joint snapped, re-pivoted and swept
+  against the geometry (``refine``).
 
 Every face of the input goes to exactly one link; link meshes keep the
 input's vertices (shifted by their link frame's origin, which forward
@@ -33,6 +35,7 @@ import trimesh
 
 from assetio import ArticulatedObject
 from objectrec.protocol import CLEANING_KEY, LEVEL_KEY
+from objectrec.refine import REFINE_STEPS, RefineConfig, refine, refine_steps
 from objectrec.registry import UnknownOption
 
 from .assemble import assemble, label_faces
@@ -88,6 +91,8 @@ class MonoArtReconstructor:
         known = {f.name for f in dataclasses.fields(ReconstructorConfig)}
         if unknown := set(settings) - known:
             raise UnknownOption(self.name, unknown, known | {"checkpoint", "config", "device"})
+        if "refine" in settings:
+            refine_steps(settings["refine"])  # an unknown step is refused here, not per object
         checkpoint = checkpoint or os.environ.get(CHECKPOINT_ENV) or DEFAULT_CHECKPOINT
         config = dataclasses.replace(config or ReconstructorConfig(), **settings)
         self.config = recorded_options(checkpoint, config)
@@ -117,6 +122,8 @@ class MonoArtReconstructor:
             mesh, frame, pred, kept, parent, face_labels, points, point_labels,
             net.part_classes, net.joint_types, category,
         )  # fmt: skip
+        if steps := refine_steps(cfg.refine):
+            obj = refine(obj, RefineConfig(**{step: step in steps for step in REFINE_STEPS}))
         level = float(np.degrees(np.arctan2(rotation[1, 0], rotation[0, 0])))
         metadata = {**obj.metadata, CLEANING_KEY: cleaning.as_dict(), LEVEL_KEY: level}
         return dataclasses.replace(obj, metadata=metadata)

@@ -63,6 +63,10 @@ class ReconstructorConfig:
     (:func:`predict`, two objects through the network instead of one). None:
     as recorded with the checkpoint (``config.json``'s ``reconstructor.mirror``),
     else off."""
+    refine: str = "snap,pivot,sweep"
+    """The steps of :func:`objectrec.refine.refine` taken on the result, comma
+    separated (any of ``snap``, ``pivot``, ``sweep``; ``""`` or ``none``: the
+    network's joints as predicted)."""
     turns: int | None = None
     """Read the object at this many quarter turns about +Z (1, 2 or 4; each
     with its mirror image if ``mirror``) and average the readings, so that the

@@ -34,6 +34,7 @@ from objectrec.protocol import (
     LEVEL_KEY,
     POINT_LABELS_KEY,
     PREDICTED_CATEGORY_KEY,
+    REFINEMENT_KEY,
 )
 from objectrec.registry import UnknownOption
 
@@ -109,6 +110,7 @@ def test_structure_in_the_input_frame(random_net, cabinet):
         LEVEL_KEY,
         POINT_LABELS_KEY,
         PREDICTED_CATEGORY_KEY,
+        REFINEMENT_KEY,
     }
     conf = obj.metadata["confidence"]
     assert set(conf) == set(names) and all(0.5 <= c <= 1 for c in conf.values())
