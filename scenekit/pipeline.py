@@ -15,8 +15,9 @@ Output (``out/``)::
     objects/<id>/urdf/<id>.urdf the object in its own frame (scale baked), meshes/ beside
     objects/<id>/mjcf/<id>.xml  the object at its pose, meshes/ beside
     objects/<id>/parts/<link>.obj  each part's mesh in the world frame, at rest
-    report.json                 per object: status, parts, world-frame joints, timings;
-                                every file the build wrote (``files``)
+    report.json                 per object: status, parts, world-frame joints (each with
+                                its refinement report), timings, warnings; every file
+                                the build wrote (``files``)
 
 ``out`` must be new, empty or an earlier build; only scenekit's own files in
 it are ever replaced (:mod:`scenekit.output`).
@@ -30,6 +31,7 @@ anything is written.
 
 from __future__ import annotations
 
+import copy
 import json
 import logging
 import os
@@ -275,9 +277,38 @@ def _reconstruct(
         return _rigid(obj, mesh), {"status": "failed", "error": f"{type(e).__name__}: {e}"}
     result = replace(result, name=obj.id, category=result.category or obj.category)
     if result.movable_joints:
-        return result, {"status": "articulated"}
+        warnings = _refinement_warnings(result)
+        for warning in warnings:
+            log.warning("%s: %s", obj.id, warning)
+        return result, {"status": "articulated", "warnings": warnings}
     warnings = ["no confident movable part found: exported as rigid"] if obj.articulated else []
     return result, {"status": "rigid", "warnings": warnings}
+
+
+def _refinement_warnings(obj: ArticulatedObject) -> list[str]:
+    """One warning per joint that :func:`objectrec.refine.refine` found still not
+    physically possible (verdict ``fails`` or ``immobile``)."""
+    warnings = []
+    for name, joint in _refinement(obj).items():
+        deepest = max(joint.get("penetration", {}).values(), default=0.0)
+        if joint.get("verdict") == "fails":
+            warnings.append(
+                f"joint {name}: not physically possible (refinement verdict 'fails': the part "
+                f"penetrates the object by up to {deepest:.1%} of its longest side)"
+            )
+        elif joint.get("verdict") == "immobile":
+            warnings.append(
+                f"joint {name}: not physically possible (refinement verdict 'immobile': the "
+                "part cannot move either way without penetrating the object)"
+            )
+    return warnings
+
+
+def _refinement(obj: ArticulatedObject) -> dict[str, dict[str, Any]]:
+    """``{joint name: report}`` from ``metadata["refinement"]``, a copy; ``{}`` when the
+    reconstructor did not refine. The names are the object's own, kept as they are
+    through placement and into every written file."""
+    return copy.deepcopy(dict(obj.metadata.get("refinement", {})))
 
 
 def _with_density(obj: ArticulatedObject, density: float | None) -> ArticulatedObject:
@@ -289,10 +320,18 @@ def _with_density(obj: ArticulatedObject, density: float | None) -> ArticulatedO
 
 
 def _describe(placed: Placed) -> tuple[list[dict], list[dict]]:
-    """Parts and joints of ``placed`` in the world frame, at rest."""
+    """Parts and joints of ``placed`` in the world frame, at rest.
+
+    A joint's ``refinement`` is what :func:`objectrec.refine.refine` reported
+    for it (None when it was not refined), as reported: its lengths
+    (``pivot_moved``, a prismatic joint's ``limits``) are in the reconstructed
+    mesh's own units, before the scene's scale; the joint's ``limits`` are the
+    exported ones.
+    """
     obj = placed.object
     world = placed.link_world_poses()
     confidence = dict(obj.metadata.get("confidence", {}))
+    refinement = _refinement(obj)
     parts = [
         {
             "name": link.name,
@@ -316,6 +355,7 @@ def _describe(placed: Placed) -> tuple[list[dict], list[dict]]:
             "pivot": frame[:3, 3].tolist(),
             "limits": None if joint.limits is None else list(joint.limits),
             "units": "m" if joint.type == JointType.PRISMATIC else "rad",
+            "refinement": refinement.get(joint.name),
         }
         joints.append(entry)
     return parts, joints

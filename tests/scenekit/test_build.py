@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import json
+import logging
 import math
+from dataclasses import dataclass, replace
 
 import numpy as np
 import pytest
@@ -222,3 +224,89 @@ def test_a_face_index_outside_the_mesh_is_rejected_whole(tmp_path, capsys, index
     err = capsys.readouterr().err
     assert f"objects[1].mesh 'bad.ply': a face refers to vertex {index}, outside" in err
     assert not out.exists()
+
+
+def _joint_report(verdict, limits=(0.0, 1.2), deepest=0.0):
+    return {
+        "snap_degrees": 2.5,
+        "pivot_moved": 0.03,
+        "reversed": verdict == "cut",
+        "limits_before": [0.0, 1.5707963267948966],
+        "limits": list(limits),
+        "penetration": {"25": 0.0, "50": deepest / 2, "100": deepest},
+        "verdict": verdict,
+    }
+
+
+REFINEMENT = {
+    "door_left_hinge": _joint_report("ok"),
+    "door_right_hinge": _joint_report("cut"),
+    "drawer_0_slide": _joint_report("fails", limits=(0.0, 0.35), deepest=0.042),
+    "drawer_1_slide": _joint_report("immobile", limits=(0.0, 0.35), deepest=0.08),
+}
+
+
+@dataclass
+class RefinedLookupReconstructor:
+    """The shipped examples, the cabinet carrying a prepared refinement report."""
+
+    name: str = "refined-lookup"
+
+    def reconstruct(self, mesh, *, category=None):
+        obj = LookupReconstructor().reconstruct(mesh, category=category)
+        if obj.name != "cabinet":
+            return obj
+        return replace(obj, metadata={**obj.metadata, "refinement": REFINEMENT})
+
+
+def test_report_carries_each_joints_refinement_under_its_exported_name(scene_path, tmp_path):
+    out = tmp_path / "out"
+    build_scene(scene_path, out, reconstructor=RefinedLookupReconstructor(), options=FAST)
+    report = json.loads((out / "report.json").read_text())
+    cab = next(o for o in report["objects"] if o["id"] == "cab")
+    assert {j["name"]: j["refinement"] for j in cab["joints"] if j["type"] != "fixed"} == REFINEMENT
+    # the names are those of the written files
+    urdf = read_urdf(out / "objects" / "cab" / "urdf" / "cab.urdf")
+    stage = Usd.Stage.Open(str(out / "scene.usda"))
+    usd = {
+        prim.GetAttribute("scenekit:name").Get()
+        for prim in Usd.PrimRange(stage.GetPrimAtPath("/World/Objects/cab"))
+        if prim.IsA(UsdPhysics.Joint) and prim.HasAttribute("scenekit:name")
+    }
+    assert set(REFINEMENT) <= {j.name for j in urdf.joints}
+    assert set(REFINEMENT) <= usd
+    lap = next(o for o in report["objects"] if o["id"] == "lap")
+    assert [j["refinement"] for j in lap["joints"]] == [None]  # not refined: none reported
+    assert lap["warnings"] == []
+
+
+def test_a_joint_that_still_fails_is_warned_about(scene_path, tmp_path, caplog):
+    out = tmp_path / "out"
+    with caplog.at_level(logging.WARNING, logger="scenekit.pipeline"):
+        report = build_scene(
+            scene_path, out, reconstructor=RefinedLookupReconstructor(), options=FAST
+        )
+    cab = report.objects[0]
+    assert report.ok and cab.status == "articulated"  # kept jointed, as predicted
+    assert cab.warnings == [
+        "joint drawer_0_slide: not physically possible (refinement verdict 'fails': the part "
+        "penetrates the object by up to 4.2% of its longest side)",
+        "joint drawer_1_slide: not physically possible (refinement verdict 'immobile': the part "
+        "cannot move either way without penetrating the object)",
+    ]
+    assert json.loads((out / "report.json").read_text())["objects"][0]["warnings"] == cab.warnings
+    logged = [r.getMessage() for r in caplog.records if r.levelno == logging.WARNING]
+    assert logged == [f"cab: {w}" for w in cab.warnings]
+
+
+def test_cli_build_shows_the_refinement_warning(scene_path, tmp_path, monkeypatch, caplog):
+    import scenekit.pipeline
+
+    monkeypatch.setattr(
+        scenekit.pipeline, "get_reconstructor", lambda *a: RefinedLookupReconstructor()
+    )
+    args = ["build", scene_path, "--no-collision-decomposition", "-o", str(tmp_path / "out")]
+    with caplog.at_level(logging.WARNING):
+        assert main(args) == EXIT_OK  # a warning, not a failure
+    logged = [r.getMessage() for r in caplog.records if r.name == "scenekit.pipeline"]
+    assert any(m.startswith("cab: joint drawer_0_slide: not physically possible") for m in logged)
