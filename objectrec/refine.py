@@ -22,14 +22,17 @@ untouched) and, per movable joint, in this order, each step a function that
    :attr:`RefineConfig.steps` steps, for each sign of motion (and hinge
    corner), and its surface points tested against the object at rest:
    penetration is how deep a moved point lies inside the object's surface
-   (open3d's ``RaycastingScene`` signed distance, whose sign is a vote of
-   several rays, so that the user's non-watertight, multi-piece meshes work),
-   counting only points that have left the part's own place at rest. The
+   (open3d's ``RaycastingScene``: distance to the surface, inside decided by
+   ray parity, so that the user's non-watertight, multi-piece meshes work),
+   counting only points that have left the part's own place at rest
+   (:class:`Occupancy`: a supermajority of nine rays decides inside, since
+   one ray's parity misreads open-fronted carcasses). The
    direction that moves furthest before penetrating more than
-   :attr:`RefineConfig.tolerance` wins; the range is cut where penetration
-   starts; a drawer's travel is extended to its own depth along the axis
-   (the object's depth there if the part shows only its front), capped at
-   :attr:`RefineConfig.drawer_share` of the object's depth.
+   :attr:`RefineConfig.tolerance` wins; a one-sided range is cut where
+   penetration starts (a two-sided one is only reported); a drawer's travel
+   is extended to its own depth along the axis, capped at :attr:`RefineConfig.drawer_share` of the object's depth (a part
+   that shows only its front keeps its predicted travel: the mesh does not
+   say how deep its box is).
 4. the report: per joint, the snap applied, the pivot's move, penetration at
    25 / 50 / 100 % of the final range and a verdict (``ok``, ``cut``: the
    range was shortened, ``fails``: it still penetrates, ``immobile``: it
@@ -224,22 +227,56 @@ def place_pivot(
     return [lift(first), lift(second)]
 
 
-class _Occupancy:
-    """Signed distance to the whole object at rest (open3d ``RaycastingScene``)."""
+def _directions(count: int) -> np.ndarray:
+    """``count`` unit directions spread over the sphere (a Fibonacci lattice,
+    turned off the axes so that no ray runs along a box's edge or face)."""
+    k = np.arange(count) + 0.5
+    z = 1.0 - 2.0 * k / count
+    phi = k * math.pi * (3.0 - math.sqrt(5.0)) + 0.1234
+    r = np.sqrt(1.0 - z**2)
+    d = np.stack([r * np.cos(phi), r * np.sin(phi), z], axis=1)
+    return d @ trimesh.transformations.euler_matrix(0.11, 0.23, 0.37)[:3, :3].T
 
-    def __init__(self, mesh: trimesh.Trimesh) -> None:
+
+class Occupancy:
+    """How deep points lie inside a mesh (open3d ``RaycastingScene``), for
+    meshes that need not be closed.
+
+    A point is inside when at least ``agree`` of ``rays`` rays from it cross
+    the surface an odd number of times, and its depth is then its distance
+    to the surface (0 outside). Parity along one ray, as a signed distance
+    takes it, calls the space in front of an open-fronted carcass "inside"
+    (the ray into the cavity crosses its back wall once); most other rays
+    from there escape, so a supermajority reads it as outside.
+    """
+
+    def __init__(self, mesh: trimesh.Trimesh, rays: int = 9, agree: int = 7) -> None:
         import open3d as o3d
 
         self._o3c = o3d.core
+        self.rays, self.agree = _directions(rays), agree
         self.scene = o3d.t.geometry.RaycastingScene()
         self.scene.add_triangles(
             o3d.core.Tensor(np.asarray(mesh.vertices, dtype=np.float32)),
             o3d.core.Tensor(np.asarray(mesh.faces, dtype=np.uint32)),
         )
 
-    def signed_distance(self, points: np.ndarray) -> np.ndarray:
-        query = self._o3c.Tensor(np.asarray(points, dtype=np.float32))
-        return self.scene.compute_signed_distance(query, nsamples=5).numpy().astype(np.float64)
+    def depth(self, points: np.ndarray) -> np.ndarray:
+        """(N,) metres inside the mesh, 0 for a point outside."""
+        points = np.asarray(points, dtype=np.float32)
+        if not len(points):
+            return np.zeros(0)
+        R = len(self.rays)
+        rays = np.concatenate(
+            [np.repeat(points, R, axis=0), np.tile(self.rays, (len(points), 1))], axis=1
+        ).astype(np.float32)
+        hits = self.scene.count_intersections(self._o3c.Tensor(rays)).numpy().reshape(-1, R)
+        inside = (hits % 2 == 1).sum(axis=1) >= self.agree
+        depth = np.zeros(len(points))
+        if inside.any():
+            near = self.scene.compute_distance(self._o3c.Tensor(points[inside])).numpy()
+            depth[inside] = near
+        return depth
 
 
 def _rotate(points: np.ndarray, pivot: np.ndarray, axis: np.ndarray, angle: float) -> np.ndarray:
@@ -248,7 +285,7 @@ def _rotate(points: np.ndarray, pivot: np.ndarray, axis: np.ndarray, angle: floa
 
 
 def sweep(
-    occupancy: _Occupancy,
+    occupancy: Occupancy,
     own: cKDTree,
     points: np.ndarray,
     kind: JointType,
@@ -271,7 +308,7 @@ def sweep(
         else:
             moved.append(_rotate(points, pivot, axis, f * span))
     moved = np.concatenate(moved)
-    depth = np.clip(-occupancy.signed_distance(moved), 0.0, None)
+    depth = occupancy.depth(moved)
     away, _ = own.query(moved, k=1)
     depth[away <= tolerance] = 0.0
     depth = depth.reshape(len(fractions), len(points))
@@ -353,7 +390,7 @@ def refine(obj: ArticulatedObject, config: RefineConfig | None = None) -> Articu
     whole = trimesh.util.concatenate(list(rest.values()))
     size = float(np.ptp(whole.vertices, axis=0).max())
     tol = cfg.tolerance * size
-    occupancy = _Occupancy(whole) if cfg.sweep else None
+    occupancy = Occupancy(whole) if cfg.sweep else None
     reports: dict[str, dict] = {}
     for joint in movable:
         obj, report = _refine_joint(obj, joint.name, rest, occupancy, size, tol, cfg)
@@ -388,18 +425,30 @@ def _refine_joint(obj, name, rest, occupancy, size, tol, cfg):
         axis, report.snap_degrees = snap_axis(axis, groups, cfg.snap_degrees)
 
     pivots = [pivot]
-    if cfg.pivot and joint.type.angular:
-        pivots = place_pivot(dense, axis, pivot, knob=joint.type is JointType.CONTINUOUS)
+    limits = joint.limits
+    two_sided = limits is not None and min(limits[1], -limits[0]) >= 0.05 * max(
+        limits[1], -limits[0], 1e-12
+    )
+    # a hinge (a door, a lid: one-sided) sits on the part's edge; a swivel or a
+    # knob (two-sided or continuous) turns through the part itself
+    if cfg.pivot and joint.type.angular and not (two_sided and joint.type is JointType.REVOLUTE):
+        # the hinge is on the child link's own edge, not on a handle fixed to it
+        own_link = rest.get(joint.child)
+        edge_points = _samples(own_link, 4 * cfg.points, cfg.seed + 2) if own_link else dense
+        pivots = place_pivot(edge_points, axis, pivot, knob=joint.type is JointType.CONTINUOUS)
         pivots = [p for p in pivots if np.linalg.norm(p - pivot) <= cfg.pivot_reach * size]
         pivots = pivots or [pivot]
 
-    limits = joint.limits
     chosen_axis, chosen_pivot, chosen_limits = axis, pivots[0], limits
     if cfg.sweep and occupancy is not None and joint.type.limited and limits is not None:
         chosen_axis, chosen_pivot, chosen_limits = _sweep_joint(
             occupancy, part, base, points, dense, joint.type, axis, pivots, limits, size, tol,
             cfg, report,
         )  # fmt: skip
+        if not report.passes:  # reported, not silently fixed: the prediction stays
+            report.limits = joint.limits
+            report.snap_degrees = 0.0
+            return obj, report
     report.limits = None if chosen_limits is None else tuple(float(v) for v in chosen_limits)
     delta = chosen_pivot - pivot
     if joint.type.angular and float(np.linalg.norm(delta)) > 0.0:
@@ -415,15 +464,29 @@ def _sweep_joint(occupancy, part, base, points, dense, kind, axis, pivots, limit
     """(axis, pivot, limits) chosen by sweeping; ``report`` filled in.
 
     A one-sided range (a door, a drawer: the other side under 5 % of it) is
-    tried in both senses, at every candidate pivot; a two-sided one keeps its
-    sense and each side is cut on its own."""
+    tried in both senses, at every candidate pivot; a two-sided one (a
+    swivel, a laptop lid resting open) keeps its range and is only reported:
+    its part turns through the object where the network gave it a few of the
+    base's faces, and cutting there cost more than it saved on val. Between candidates that move as
+    far, the one that takes the part furthest from the base's centre wins: a
+    door swings out, not in, when a thin wall cannot tell, and an inset door
+    hinges on its outer corner."""
     fractions = np.arange(1, cfg.steps + 1) / cfg.steps
     own = cKDTree(dense)
+    centre = np.asarray(base.vertices).mean(0) if base is not None else points.mean(0)
+    grain = 0.05 * size  # outward distances closer than this are a tie: the prediction wins
 
     def depths(sense, pivot, span):
         return sweep(
             occupancy, own, points, kind, sense * axis, pivot, span, fractions, tol, cfg.share
         )
+
+    def outward(sense, pivot, span):
+        if kind is JointType.PRISMATIC:
+            moved = points + span * sense * axis
+        else:
+            moved = _rotate(points, pivot, sense * axis, span)
+        return round(float(np.linalg.norm(moved - centre, axis=1).mean()) / grain)
 
     lo, hi = float(limits[0]), float(limits[1])
     big = max(hi, -lo, 0.0)
@@ -435,38 +498,27 @@ def _sweep_joint(occupancy, part, base, points, dense, kind, axis, pivots, limit
         span = big
         if kind is JointType.PRISMATIC:
             span = max(span, _drawer_travel(part, base, axis, cfg, size))
-        best = None
-        tries = [(s, p) for s in (sense, -sense) for p in pivots]
-        for order, (s, p) in enumerate(tries):
-            d = depths(s, p, span)
-            key = (_free(d, tol), -order)
-            if best is None or key > best[0]:
-                best = (key, s, p)
-        (free, _), s, pivot = best
+        best, order = None, 0
+        for s in (sense, -sense):
+            for p in pivots:
+                free = _free(depths(s, p, span), tol)
+                travel = span * free / cfg.steps
+                key = (free, outward(s, p, travel) if free else 0, -order)
+                order += 1
+                if best is None or key > best[0]:
+                    best = (key, s, p)
+        (free, _, _), s, pivot = best
         if free == 0:
             report.verdict = "immobile"
             return axis, pivots[0], limits
         report.reversed = bool(s != sense)
-        axis, new_limits, travels = (
-            s * axis,
-            (0.0, span * free / cfg.steps),
-            [(1.0, span * free / cfg.steps)],
-        )
+        travel = span * free / cfg.steps
+        axis, new_limits, travels = s * axis, (0.0, travel), [(1.0, travel)]
         report.verdict = "ok" if free == cfg.steps else "cut"
-    else:
-        best = None
-        for order, p in enumerate(pivots):
-            free = [_free(depths(1.0, p, hi), tol), _free(depths(-1.0, p, -lo), tol)]
-            key = (sum(free), -order)
-            if best is None or key > best[0]:
-                best = (key, p, free)
-        _, pivot, (up, down) = best
-        if up == 0 and down == 0:
-            report.verdict = "immobile"
-            return axis, pivots[0], limits
-        new_limits = (lo * down / cfg.steps, hi * up / cfg.steps)
-        travels = [(1.0, new_limits[1]), (-1.0, -new_limits[0])]
-        report.verdict = "ok" if up == down == cfg.steps else "cut"
+    else:  # a swivel, a lid resting half open: reported, never cut (see the module doc)
+        pivot, new_limits = pivots[0], (lo, hi)
+        travels = [(1.0, hi), (-1.0, -lo)]
+        report.verdict = "ok"
     worst = np.zeros(3)
     for sense, travel in travels:
         if travel > 0:
@@ -484,12 +536,13 @@ def _sweep_joint(occupancy, part, base, points, dense, kind, axis, pivots, limit
 
 
 def _drawer_travel(part, base, axis, cfg: RefineConfig, size: float) -> float:
-    """A drawer's travel: its own depth along ``axis`` (the object's depth there
-    if the part is only a front), capped at ``cfg.drawer_share`` of the object's depth."""
+    """A drawer's travel: its own depth along ``axis``, capped at
+    ``cfg.drawer_share`` of the object's depth there; 0 (keep the predicted
+    travel) when the part is only a front, whose box the mesh does not show."""
     own = float(np.ptp(np.asarray(part.vertices) @ axis))
+    if own < cfg.tolerance * size * 3:
+        return 0.0
     if base is None:
         return own
     depth = float(np.ptp(np.asarray(base.vertices) @ axis))
-    if own < cfg.tolerance * size * 3:  # a front only: the cavity is as deep as the object
-        own = depth
     return min(own, cfg.drawer_share * depth)

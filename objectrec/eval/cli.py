@@ -252,7 +252,8 @@ def _run(reconstructor, dataset, config: EvalConfig, args, out: Path, options: d
         f"{reconstructor.name} on {what}: {o['objects']} objects ({o['failed']} failed) "
         f"in {wall:.1f} s; CD {o['cd']:.4f}, F {o['fscore']:.3f}, type acc "
         f"{o['type_acc']:.3f}, axis {o['axis_err']:.3f} rad, pivot {o['pivot_err']:.3f}, "
-        f"mIoU {o['miou']:.3f}\nwrote {out}/metrics.json, table.md, objects.csv, "
+        f"mIoU {o['miou']:.3f}, penetrating {o['n_penetrating']}/{o['n_pred_joints']} joints"
+        f"\nwrote {out}/metrics.json, table.md, objects.csv, "
         "categories.png, errors.png" + (f", worst/ ({len(worst)} images)" if worst else "") + "\n"
     )
     return summary

@@ -52,6 +52,7 @@ from .geometry import geometry_scores, normalising_scale
 from .kinematic import PARALLEL_TOL, axis_error, line_distance
 from .matching import Matching, iou_matrix, match_parts, predicted_point_links
 from .parts import Part, object_parts
+from .penetration import swept_penetration
 
 __all__ = ["MISSED", "EvalConfig", "ObjectMetrics", "PartScore", "evaluate_object"]
 
@@ -123,6 +124,10 @@ class ObjectMetrics:
     cd_states: tuple[float, ...]
     fscore_states: tuple[float, ...]
     parts: tuple[PartScore, ...] = field(default_factory=tuple)
+    n_pred_joints: int = 0
+    """Movable joints of the prediction (:mod:`.penetration`)."""
+    n_penetrating: int = 0
+    """... of which move their part into the true base (swept penetration)."""
 
     def as_dict(self) -> dict:
         return asdict(self)
@@ -190,6 +195,8 @@ def evaluate_object(
         tau=config.fscore_tau,
         seed=config.seed,
     )
+    # 5. physical plausibility: the predicted motions against the true base
+    joints, penetrating = swept_penetration(pred, gt, n_states=config.n_states, seed=config.seed)
     return ObjectMetrics(
         cd=geo.cd,
         fscore=geo.fscore,
@@ -209,6 +216,8 @@ def evaluate_object(
         cd_states=geo.cd_states,
         fscore_states=geo.fscore_states,
         parts=scores,
+        n_pred_joints=joints,
+        n_penetrating=penetrating,
     )
 
 

@@ -36,7 +36,10 @@ __all__ = ["METRICS", "PAPER_7", "summarize", "table_markdown", "write_report"]
 
 METRICS = ("cd", "fscore", "type_acc", "axis_err", "pivot_err", "miou")
 _EXTRA = ("type_acc_matched", "axis_err_matched", "pivot_err_matched")
-_COUNTS = ("n_gt_parts", "n_pred_parts", "n_matched", "n_missed", "n_spurious", "n_unobserved")
+_COUNTS = (
+    "n_gt_parts", "n_pred_parts", "n_matched", "n_missed", "n_spurious", "n_unobserved",
+    "n_pred_joints", "n_penetrating",
+)  # fmt: skip
 
 PAPER_7 = (
     "StorageFurniture",
@@ -64,6 +67,9 @@ def _group(results: list[ObjectResult]) -> dict:
     row["failed"] = len(results) - len(ok)
     for name in _COUNTS:
         row[name] = int(sum(getattr(r.metrics, name) for r in ok))
+    row["penetration"] = (
+        row["n_penetrating"] / row["n_pred_joints"] if row["n_pred_joints"] else math.nan
+    )
     return row
 
 
@@ -175,7 +181,9 @@ def table_markdown(summary: dict, title: str = "") -> str:
         f"{o['n_missed']} missed, {o['n_spurious']} spurious, {o['n_unobserved']} unobserved. "
         f"Over matched pairs only: type acc. {_fmt(o['type_acc_matched'], 100.0, 2)} %, "
         f"axis err. {_fmt(o['axis_err_matched'])} rad, pivot err. "
-        f"{_fmt(o['pivot_err_matched'])}.",
+        f"{_fmt(o['pivot_err_matched'])}. Swept penetration: {o['n_penetrating']} of "
+        f"{o['n_pred_joints']} predicted joints move their part into the true base "
+        f"({_fmt(o['penetration'], 100.0, 1)} %).",
         "",
         "Joint types (rows: true, columns: predicted):",
         "",

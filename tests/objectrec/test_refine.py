@@ -25,7 +25,8 @@ from objectrec.refine import REFINEMENT_KEY, RefineConfig, refine, refine_steps
 WIDTH, DEPTH, HEIGHT = 0.6, 0.5, 0.8
 WALL = 0.04
 """Walls this thick: a penetration is at most half a wall deep, and the sweep's
-tolerance is 1 % of the longest side (8 mm), so thinner walls hide it (see the xfails)."""
+tolerance is 1 % of the longest side (8 mm), so thinner walls hide the depth; the
+sweep's tie-break (furthest from the base's centre) still turns a part outwards."""
 X, Y = WIDTH / 2, DEPTH / 2
 INNER_X = X - WALL
 DOOR_THICKNESS = 0.02
@@ -180,12 +181,6 @@ def _far_edge_y(obj: ArticulatedObject, q: float) -> float:
         pytest.param(
             0.02,
             id="wall-2cm",
-            marks=pytest.mark.xfail(
-                strict=True,
-                reason="a 2 cm wall is at most 1 cm deep, and the door crosses it in a "
-                "strip under RefineConfig.share of its points: both senses sweep free and "
-                "the tie keeps the predicted (inward) sense",
-            ),
         ),
     ],
 )
@@ -223,14 +218,15 @@ def test_door_predicted_to_open_outwards_is_left_so():
     ("box_depth", "travel"),
     [
         (0.3, 0.32),  # its own depth: front 2 cm + box 30 cm
-        (None, 0.45),  # a front only: the object's depth (0.5) capped at drawer_share 0.9
+        (None, 0.16),  # a front only: its box unseen, the predicted travel stays
     ],
     ids=["box-30cm", "front-only"],
 )
 def test_drawer_predicted_with_half_its_travel_gets_its_cavitys(box_depth, travel):
     predicted = _tilted([0.0, -1.0, 0.0], 3.0)
+    predicted_travel = 0.16 if box_depth is None else travel / 2
     obj = _jointed(
-        _drawer(box_depth), JointType.PRISMATIC, predicted, [0.0, -Y, 0.4], (0.0, travel / 2)
+        _drawer(box_depth), JointType.PRISMATIC, predicted, [0.0, -Y, 0.4], (0.0, predicted_travel)
     )
     refined = refine(obj)
     _, axis = joint_axes(refined)["j"]
@@ -249,13 +245,6 @@ def test_drawer_predicted_with_half_its_travel_gets_its_cavitys(box_depth, trave
         pytest.param(
             0.02,
             id="wall-2cm",
-            marks=pytest.mark.xfail(
-                strict=True,
-                reason="the drawer's 1 cm panels cross a 2 cm back wall in a strip under "
-                "RefineConfig.share of its points: both senses sweep free, the tie keeps "
-                "the predicted (inward) sense, and the drawer slides 32 cm through the "
-                "back wall, verdict 'ok'",
-            ),
         ),
     ],
 )
@@ -298,12 +287,6 @@ def test_part_that_can_move_nowhere_is_reported_immobile_and_keeps_its_limits():
     assert report["limits"] == list(obj.joint("j").limits)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="_sweep_joint's 'immobile' returns the snapped axis and the placed pivot "
-    "(return axis, pivots[0], limits), and _refine_joint applies them: the joint is "
-    "silently changed although the module doc says immobile keeps the prediction",
-)
 def test_part_that_can_move_nowhere_keeps_its_predicted_axis_and_pivot():
     obj = _boxed_in_door(_tilted(-UP, 5.0))
     refined = refine(obj)
