@@ -26,11 +26,12 @@ untouched) and, per movable joint, in this order, each step a function that
    ray parity, so that the user's non-watertight, multi-piece meshes work),
    counting only points that have left the part's own place at rest
    (:class:`Occupancy`: a supermajority of nine rays decides inside, since
-   one ray's parity misreads open-fronted carcasses). The
-   direction that moves furthest before penetrating more than
-   :attr:`RefineConfig.tolerance` wins; a one-sided range is cut where
-   penetration starts (a two-sided one is only reported); a drawer's travel
-   is extended to its own depth along the axis, capped at :attr:`RefineConfig.drawer_share` of the object's depth (a part
+   one ray's parity misreads open-fronted carcasses). The direction that
+   moves furthest before penetrating more than :attr:`RefineConfig.tolerance`
+   wins (on a tie, the one that takes the part furthest from the base); a
+   one-sided range is cut where penetration starts (a two-sided one is only
+   reported); a drawer's travel is extended to its own depth along the axis,
+   capped at :attr:`RefineConfig.drawer_share` of the object's depth (a part
    that shows only its front keeps its predicted travel: the mesh does not
    say how deep its box is).
 4. the report: per joint, the snap applied, the pivot's move, penetration at
