@@ -22,7 +22,7 @@ import time
 CASES = (
     "forward fp32", "forward bf16", "forward fp32 M/2", "forward mirror", "reconstruct fp32",
     "reconstruct bf16", "reconstruct no split", "reconstruct mirror", "reconstruct no reobserve",
-    "foreign 150k", "foreign 150k no reobserve",
+    "foreign 150k", "foreign 150k no reobserve", "reconstruct no refine", "refine",
 )  # fmt: skip
 """``reconstruct no split`` is fp32 with ``split=0``: the cost of one part per piece.
 ``mirror`` cases are fp32 with the mirror ensemble (``mirror=True``): the object and
@@ -31,7 +31,10 @@ its mirror image through the network in one batch of two, and the merge.
 re-observing it through the training fuser first. ``foreign 150k`` is the
 whole ``reconstruct`` (the shipped settings: mirror and re-observation on) of
 a mesh another mesher made: the cabinet's staircase marching-cubes surface
-(``objectrec.data.meshers.mc``), subdivided and decimated to 150,000 faces."""
+(``objectrec.data.meshers.mc``), subdivided and decimated to 150,000 faces.
+Every ``reconstruct`` case includes the joints' refinement (the default);
+``reconstruct no refine`` leaves it out (``refine=""``), and ``refine`` is
+:func:`objectrec.refine.refine` alone, on the cabinet's unrefined result."""
 
 
 def _rss_mib() -> float:
@@ -77,8 +80,9 @@ def _run_case(case: str, checkpoint: str | None, points: int, threads: int, reps
     split = 0.0 if "no split" in case else ReconstructorConfig.split
     mirror = "mirror" in case or case.startswith("foreign")
     reobserve = 0 if "no reobserve" in case else ReconstructorConfig.reobserve
+    refine = "" if case in ("reconstruct no refine", "refine") else ReconstructorConfig.refine
     settings = ReconstructorConfig(
-        points=m, amp=amp, split=split, mirror=mirror, reobserve=reobserve
+        points=m, amp=amp, split=split, mirror=mirror, reobserve=reobserve, refine=refine
     )
     rec = MonoArtReconstructor(checkpoint, settings)
     frame = canonical_frame(mesh)
@@ -88,6 +92,13 @@ def _run_case(case: str, checkpoint: str | None, points: int, threads: int, reps
 
         def work():
             predict(rec.model, p, n, amp, MirrorConfig() if mirror else None)
+    elif case == "refine":
+        from objectrec.refine import refine as refine_joints
+
+        predicted = rec.reconstruct(mesh)
+
+        def work():
+            refine_joints(predicted)
     else:
 
         def work():
