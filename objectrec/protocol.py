@@ -13,8 +13,6 @@ A reconstructor may describe its result in the returned object's
 - ``"cleaning"`` (:data:`CLEANING_KEY`): ``{what: count}`` of what it removed
   from the mesh before looking at it (duplicate vertices, zero-area faces,
   floaters; the result keeps every face of the input all the same).
-- ``"level_degrees"`` (:data:`LEVEL_KEY`): the turn about +Z that laid the
-  mesh square before it was read.
 - ``"refinement"`` (:data:`REFINEMENT_KEY`): per joint, what
   :func:`objectrec.refine.refine` changed and whether the joint is physically
   possible (``scenekit`` writes it to ``report.json``).
@@ -34,7 +32,6 @@ from .errors import ObjectrecError
 __all__ = [
     "CLEANING_KEY",
     "CONFIDENCE_KEY",
-    "LEVEL_KEY",
     "POINT_LABELS_KEY",
     "PREDICTED_CATEGORY_KEY",
     "REFINEMENT_KEY",
@@ -59,10 +56,6 @@ CLEANING_KEY = "cleaning"
 REFINEMENT_KEY = "refinement"
 """``metadata[REFINEMENT_KEY]``: ``{joint name: report}`` of :func:`objectrec.refine.refine`."""
 
-LEVEL_KEY = "level_degrees"
-"""``metadata[LEVEL_KEY]``: the turn about +Z (degrees) that laid the mesh
-square before the network read it (0.0 if none)."""
-
 
 class PointLabels(TypedDict):
     """Labelled surface points of a result, in the input mesh's frame."""
@@ -80,7 +73,6 @@ class ResultMetadata(TypedDict, total=False):
     point_labels: PointLabels
     predicted_category: str
     cleaning: dict[str, int]
-    level_degrees: float
     refinement: dict[str, dict]
 
 

@@ -84,7 +84,6 @@ def assemble(
                 lo, hi = lo * frame.scale, hi * frame.scale
             limits = (min(float(lo), 0.0), max(float(hi), 0.0))
         axis = pred.axis[q] if np.linalg.norm(pred.axis[q]) > 1e-6 else np.array([0.0, 0.0, 1.0])
-        axis = frame.direction(axis)
         joints.append(Joint(f"joint_{k}", types[k], names[j], names[k], T, axis, limits))
     metadata: ResultMetadata = {
         CONFIDENCE_KEY: {names[k]: float(pred.confidence[q]) for k, q in enumerate(kept)},

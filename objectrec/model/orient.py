@@ -1,22 +1,12 @@
-"""Which way an object faces about +Z: levelling its footprint, and quarter turns.
+"""Which way an object's footprint lies about +Z.
 
-Up is +Z (the scene knows gravity), but an object in a scene faces any way
-about it. Two steps make the network's reading independent of that yaw:
-
-- :func:`level_angle`: the turn about +Z that lays the object's footprint
-  (the minimum-area rectangle around its points seen from above, trimesh's
-  ``oriented_bounds_2D``) along x and y, as every training object is laid.
-  It is taken only where it shrinks the axis-aligned footprint by more than
-  :data:`LEVEL_GAIN`, so an object that already stands square, or a round
-  one, is left as it is. It leaves a quarter turn undecided: which side is
-  the front.
-- the quarter turns themselves (:func:`quarter_turn`): the network is trained
-  on objects turned by a random quarter turn and, at inference, reads the
-  object at every quarter turn and merges the readings
-  (:func:`objectrec.model.predict.predict`'s ``turns``).
-
-Both are rotations about +Z through the origin, used by training
-(:mod:`objectrec.train.targets`) and inference alike.
+Up is +Z (the scene knows gravity), but an object's sides need not lie
+along x and y. :func:`level_angle` is the turn about +Z that lays the
+footprint (the minimum-area rectangle around the points seen from above,
+trimesh's ``oriented_bounds_2D``) along x and y, taken only where it shrinks
+the axis-aligned footprint by more than :data:`LEVEL_GAIN`, so an object that
+already stands square, or a round one, is left as it is.
+:mod:`objectrec.refine` snaps joint axes onto the frame it gives.
 """
 
 from __future__ import annotations
@@ -24,7 +14,7 @@ from __future__ import annotations
 import numpy as np
 import trimesh
 
-__all__ = ["LEVEL_GAIN", "level_angle", "quarter_turn", "rotation_z"]
+__all__ = ["LEVEL_GAIN", "level_angle", "rotation_z"]
 
 LEVEL_GAIN = 0.03
 """The levelling turn is taken when the minimum-area footprint is this share
@@ -36,11 +26,6 @@ def rotation_z(angle: float) -> np.ndarray:
     """(3, 3) rotation by ``angle`` radians about +Z."""
     c, s = np.cos(angle), np.sin(angle)
     return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
-
-
-def quarter_turn(k: int) -> np.ndarray:
-    """(3, 3) rotation by ``k`` quarter turns about +Z, exact (entries 0 and ±1)."""
-    return np.rint(rotation_z(k * np.pi / 2))
 
 
 def level_angle(points: np.ndarray) -> float:

@@ -1,14 +1,12 @@
-"""The network on one object's points, as numpy: alone, or with its mirror image and quarter turns.
+"""The network on one object's points, as numpy: alone or with its mirror image.
 
 :func:`predict` runs the network on the canonical points; with a
-:class:`MirrorConfig` it also runs it on the mirror image in x, with
-``turns`` on the object turned about +Z, and averages them all
-(:func:`merge_views`, queries matched by :func:`match_views`).
+:class:`MirrorConfig` it also runs it on the mirror image in x and averages
+the two (:func:`merge_mirrored`, queries matched by :func:`match_views`).
 """
 
 from __future__ import annotations
 
-import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
@@ -19,13 +17,8 @@ from scipy.special import expit
 from assetio import JointType
 
 from .network import MonoArtNet
-from .orient import quarter_turn
 
-__all__ = [
-    "MIRROR", "TURNS", "MirrorConfig", "Prediction", "map_back", "match_views", "merge_mirrored",
-    "merge_views",
-    "predict", "view_transforms",
-]  # fmt: skip
+__all__ = ["MIRROR", "MirrorConfig", "Prediction", "match_views", "merge_mirrored", "predict"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -98,6 +91,11 @@ def _views(out, count: int) -> list[_View]:
     ]
 
 
+def _mean_logprob(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """log((P_a + P_b) / 2): the mixture of two distributions given as logs."""
+    return np.logaddexp(a, b) - np.log(2.0)
+
+
 def match_views(a: _View, b: _View) -> tuple[np.ndarray, np.ndarray]:
     """(``perm``, ``dice``) (Q,) each: ``b``'s query ``perm[i]`` is matched to
     ``a``'s query i, their soft masks' Dice is ``dice[i]``. The assignment
@@ -135,47 +133,37 @@ def _range_iou(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return np.clip(inter, 0.0, None) / np.maximum(union, 1e-9)
 
 
-def merge_views(
-    a: _View,
-    b: _View,
-    transform: np.ndarray,
-    angular: np.ndarray,
-    cfg: MirrorConfig = MirrorConfig(),
-    weight: float = 0.5,
+def merge_mirrored(
+    a: _View, b: _View, angular: np.ndarray, cfg: MirrorConfig = MirrorConfig()
 ) -> _View:
-    """``a`` averaged with ``b``, the prediction for the same points moved by
-    ``transform`` (3, 3, orthogonal: a mirror, a quarter turn, or both; points
-    ``p @ transform.T``), matched to ``a`` (:func:`match_views`) and mapped back;
-    ``a`` weighs ``weight`` in the mean, ``b`` the rest.
+    """``a`` averaged with ``b``, the prediction for the same points mirrored
+    by :data:`MIRROR`, matched to ``a`` (:func:`match_views`) and mapped back.
 
     ``angular`` (T,) marks the joint types whose axis is a pseudo-vector
-    (mapped back as ``det(transform) * transform.T @ axis``, so a mirrored
-    hinge keeps its limits; a prismatic axis is mapped as a vector); the rule
-    follows the mean type of each pair. An axis pointing against ``a``'s is
-    reversed, with its limits, before the two are averaged. Where the two
-    views disagree (``cfg``) ``a`` is kept: the masks, confidence and classes of
-    a pair whose masks differ, and the motion (axis, pivot and limits together)
-    of a pair whose motions differ. A suitcase looks the same mirrored, so its
-    mirror image says the lid is hinged on the other side; the mean of the two
-    hinges is on neither.
+    (mirrored as ``-MIRROR * axis``, so the limits stay; a prismatic axis is
+    mirrored as ``MIRROR * axis``); the rule follows the mean type of each pair.
+    An axis pointing against ``a``'s is reversed, with its limits, before the
+    two are averaged. Where the two views disagree (``cfg``) ``a`` is kept: the
+    masks, confidence and classes of a pair whose masks differ, and the motion
+    (axis, pivot and limits together) of a pair whose motions differ. A
+    suitcase looks the same mirrored, so its mirror image says the lid is
+    hinged on the other side; the mean of the two hinges is on neither.
     """
-    transform = np.asarray(transform, dtype=np.float64)
     perm, dice = match_views(a, b)
     Q = len(perm)
     cols = np.concatenate([perm, [Q]])
     pair = dice >= cfg.dice
     both = pair[:, None]
-    w = weight
-    mixed = np.logaddexp(a.type_logprob + np.log(w), b.type_logprob[perm] + np.log1p(-w))
+    mixed = _mean_logprob(a.type_logprob, b.type_logprob[perm])
     type_logprob = np.where(both, mixed, a.type_logprob)
     is_angular = angular[type_logprob.argmax(-1)]
-    axis_b = b.axis[perm] @ transform
-    axis_b[is_angular] *= np.sign(np.linalg.det(transform))
+    axis_b = b.axis[perm] * MIRROR
+    axis_b[is_angular] *= -1
     limits_b = b.limits[perm].copy()
     against = (axis_b * a.axis).sum(-1) < 0
     axis_b[against] *= -1
     limits_b[against] = -limits_b[against][:, ::-1]
-    pivot_b = b.pivot[perm] @ transform
+    pivot_b = b.pivot[perm] * MIRROR
     cos = np.clip((axis_b * a.axis).sum(-1), -1.0, 1.0)
     agree = (
         pair
@@ -183,70 +171,26 @@ def merge_views(
         & (~is_angular | (np.linalg.norm(pivot_b - a.pivot, axis=-1) <= cfg.pivot))
         & (_range_iou(a.limits, limits_b) >= cfg.limits)
     )[:, None]
-    axis = w * a.axis + (1 - w) * axis_b
+    axis = a.axis + axis_b
     axis = axis / np.maximum(np.linalg.norm(axis, axis=-1, keepdims=True), 1e-9)
 
     def mean(x: np.ndarray, y: np.ndarray, where: np.ndarray = both) -> np.ndarray:
-        return np.where(where, w * x + (1 - w) * y, x)
-
-    def mix(x: np.ndarray, y: np.ndarray) -> np.ndarray:
-        return np.logaddexp(x + np.log(w), y + np.log1p(-w))
+        return np.where(where, (x + y) / 2, x)
 
     rows = np.where(both, b.parent_logprob[np.ix_(perm, cols)], a.parent_logprob)
-    parts = np.where(both, mix(a.part_logprob, b.part_logprob[perm]), a.part_logprob)
+    parts = np.where(both, _mean_logprob(a.part_logprob, b.part_logprob[perm]), a.part_logprob)
     return _View(
         masks=mean(a.masks, b.masks[perm]),
-        confidence=np.where(pair, w * a.confidence + (1 - w) * b.confidence[perm], a.confidence),
+        confidence=np.where(pair, (a.confidence + b.confidence[perm]) / 2, a.confidence),
         type_logprob=type_logprob,
         axis=np.where(agree, axis, a.axis),
         pivot=mean(a.pivot, pivot_b, agree),
         limits=mean(a.limits, limits_b, agree),
         part_logprob=parts,
-        parent_logprob=mix(a.parent_logprob, rows),
-        centroids=mean(a.centroids, b.centroids[perm] @ transform),
-        category_logprob=mix(a.category_logprob, b.category_logprob),
+        parent_logprob=_mean_logprob(a.parent_logprob, rows),
+        centroids=mean(a.centroids, b.centroids[perm] * MIRROR),
+        category_logprob=_mean_logprob(a.category_logprob, b.category_logprob),
     )
-
-
-def map_back(view: _View, transform: np.ndarray, angular: np.ndarray) -> _View:
-    """``view``, the prediction for points moved by ``transform`` (3, 3,
-    orthogonal), in the points' own frame; each query's axis mapped as its
-    most likely joint type's (see :func:`merge_views`)."""
-    transform = np.asarray(transform, dtype=np.float64)
-    if np.array_equal(transform, np.eye(3)):
-        return view
-    axis = view.axis @ transform
-    axis[angular[view.type_logprob.argmax(-1)]] *= np.sign(np.linalg.det(transform))
-    return dataclasses.replace(
-        view, axis=axis, pivot=view.pivot @ transform, centroids=view.centroids @ transform
-    )
-
-
-def merge_mirrored(
-    a: _View, b: _View, angular: np.ndarray, cfg: MirrorConfig = MirrorConfig()
-) -> _View:
-    """:func:`merge_views` of ``a`` and ``b``, its mirror image by :data:`MIRROR`, half and half."""
-    return merge_views(a, b, np.diag(MIRROR), angular, cfg)
-
-
-def view_transforms(turns: int, mirror: bool) -> list[np.ndarray]:
-    """The (3, 3) transforms of the views :func:`predict` reads, the identity
-    first: ``turns`` quarter turns about +Z (1, 2: half turns, or 4), each
-    alone and, with ``mirror``, then mirrored in x."""
-    if turns not in TURNS:
-        raise ValueError(f"turns must be one of {TURNS}, got {turns!r}")
-    step = 4 // turns
-    out = []
-    for k in range(turns):
-        turn = quarter_turn(k * step)
-        out.append(turn)
-        if mirror:
-            out.append(np.diag(MIRROR) @ turn)
-    return out
-
-
-TURNS = (1, 2, 4)
-"""The quarter-turn ensembles :func:`predict` reads: none, a half turn, all four."""
 
 
 @torch.no_grad()
@@ -256,40 +200,28 @@ def predict(
     normals: np.ndarray,
     amp: bool = False,
     mirror: MirrorConfig | None = None,
-    turns: int = 1,
 ) -> Prediction:
     """The network on canonical points (M, 3) and normals (M, 3).
 
     With ``mirror``, the object and its mirror image in x go through in one
-    batch and the two predictions are averaged (:func:`merge_views` with these
-    settings): training mirrors every other object, so both are predictions of
-    the same parts. With ``turns`` 2 or 4, the object is also read at that many
-    quarter turns about +Z (:func:`view_transforms`; a network trained on
-    turned objects reads each as the same parts) and every view is merged into
-    the first, each with an equal share, so that the result does not depend on
-    which way the object faces.
+    batch of two and the two predictions are averaged (:func:`merge_mirrored`
+    with these settings):
+    training mirrors every other object, so both are predictions of the same
+    parts, and their mean does not depend on which way the object faces.
     """
     device = next(model.parameters()).device
-    transforms = view_transforms(turns, mirror is not None)
-    stack = np.stack(transforms)  # (V, 3, 3)
-    p = torch.as_tensor(np.einsum("vij,mj->vmi", stack, points), dtype=torch.float32)
-    n = torch.as_tensor(np.einsum("vij,mj->vmi", stack, normals), dtype=torch.float32)
+    p = torch.as_tensor(points, dtype=torch.float32, device=device)[None]
+    n = torch.as_tensor(normals, dtype=torch.float32, device=device)[None]
+    if mirror is not None:
+        m = torch.as_tensor(MIRROR, dtype=torch.float32, device=device)
+        p, n = torch.cat([p, p * m]), torch.cat([n, n * m])
     with torch.autocast(device.type, dtype=torch.bfloat16, enabled=amp):
-        out = model(p.to(device), n.to(device))
-    views = _views(out, len(transforms))
-    angular = np.array([JointType(t).angular for t in model.cfg.joint_types])
-    # with turns, the most confident view is the anchor the others merge into
-    # (first on a tie), so that an object turned by a quarter turn gives the
-    # same result turned; without, the object itself (its mirror image second)
-    order = list(range(len(views)))
-    if turns > 1:
-        order.sort(key=lambda k: -float(views[k].confidence.sum()))
-    first = order[0]
-    view = views[first]
-    for n, k in enumerate(order[1:], start=1):
-        relative = transforms[k] @ transforms[first].T
-        view = merge_views(view, views[k], relative, angular, mirror or MirrorConfig(), n / (n + 1))
-    view = map_back(view, transforms[first], angular)
+        out = model(p, n)
+    views = _views(out, len(p))
+    view = views[0]
+    if mirror is not None:
+        angular = np.array([JointType(t).angular for t in model.cfg.joint_types])
+        view = merge_mirrored(views[0], views[1], angular, mirror)
     return Prediction(
         masks=view.masks.astype(np.float32),
         confidence=view.confidence.astype(np.float32),

@@ -6,10 +6,8 @@
 - :mod:`.view`: what the network looks at: the mesh cleaned and re-observed
   the way training data are, its canonical frame (centre + scale, exact
   inverse) and ``M`` surface points with normals on it;
-- :mod:`.orient`: the turn about +Z that lays the object square, as
-  training objects lie (``level``);
-- :mod:`.predict`: the network on those points, on their mirror image in x
-  and at quarter turns about +Z, all merged (the mirror and turn ensembles);
+- :mod:`.predict`: the network on those points, and on their mirror image
+  in x, the two merged (the mirror ensemble);
 - :mod:`.parts`: the confident queries kept in one tree, the points labelled,
   and one part per separate piece of a row of buttons;
 - :mod:`.assemble`: each face labelled by its nearest point, and the links and
@@ -29,12 +27,11 @@ import dataclasses
 import os
 from pathlib import Path
 
-import numpy as np
 import torch
 import trimesh
 
 from assetio import ArticulatedObject
-from objectrec.protocol import CLEANING_KEY, LEVEL_KEY
+from objectrec.protocol import CLEANING_KEY
 from objectrec.refine import REFINE_STEPS, RefineConfig, refine, refine_steps
 from objectrec.registry import UnknownOption
 
@@ -105,14 +102,14 @@ class MonoArtReconstructor:
     ) -> ArticulatedObject:
         check_mesh(mesh)
         cfg, net = self.config, self.model.cfg
-        view, rotation, cleaning = network_view(mesh, cfg.reobserve, cfg.seed, cfg.level)
-        frame = canonical_frame(view, rotation)
+        view, cleaning = network_view(mesh, cfg.reobserve, cfg.seed)
+        frame = canonical_frame(view)
         points, normals, _ = sample_surface(
             view, cfg.points or net.points, cfg.seed, net.crease_share
         )
         canonical = frame.forward(points)
         mirror = MirrorConfig() if cfg.mirror else None
-        pred = predict(self.model, canonical, normals @ rotation.T, cfg.amp, mirror, cfg.turns)
+        pred = predict(self.model, canonical, normals, cfg.amp, mirror)
         parts = select_parts(pred, cfg.confidence, cfg.min_points)
         pred, (kept, parent, point_labels) = split_components(
             pred, parts, canonical, net.joint_types, cfg
@@ -124,6 +121,4 @@ class MonoArtReconstructor:
         )  # fmt: skip
         if steps := refine_steps(cfg.refine):
             obj = refine(obj, RefineConfig(**{step: step in steps for step in REFINE_STEPS}))
-        level = float(np.degrees(np.arctan2(rotation[1, 0], rotation[0, 0])))
-        metadata = {**obj.metadata, CLEANING_KEY: cleaning.as_dict(), LEVEL_KEY: level}
-        return dataclasses.replace(obj, metadata=metadata)
+        return dataclasses.replace(obj, metadata={**obj.metadata, CLEANING_KEY: cleaning.as_dict()})

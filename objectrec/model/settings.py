@@ -67,17 +67,6 @@ class ReconstructorConfig:
     """The steps of :func:`objectrec.refine.refine` taken on the result, comma
     separated (any of ``snap``, ``pivot``, ``sweep``; ``""`` or ``none``: the
     network's joints as predicted)."""
-    turns: int | None = None
-    """Read the object at this many quarter turns about +Z (1, 2 or 4; each
-    with its mirror image if ``mirror``) and average the readings, so that the
-    result does not depend on which way the object faces (:func:`predict`).
-    None: as recorded with the checkpoint (``reconstructor.turns``), else 1.
-    Only a network trained on turned objects reads every turn well."""
-    level: bool | None = None
-    """Turn the object about +Z so that its footprint lies square in x and y
-    before it is re-observed (:func:`~objectrec.model.orient.level_angle`), as
-    training objects lie. None: as recorded with the checkpoint
-    (``reconstructor.level``: a network trained on levelled objects), else off."""
 
 
 def _is_unit(v) -> bool:
@@ -88,20 +77,17 @@ _RECORDED = {
     # option: (value when the checkpoint records none, what it must be, check)
     "confidence": (PAPER_CONFIDENCE, "in [0, 1]", _is_unit),
     "mirror": (False, "true or false", lambda v: isinstance(v, bool)),
-    "turns": (1, "1, 2 or 4", lambda v: not isinstance(v, bool) and v in (1, 2, 4)),
-    "level": (False, "true or false", lambda v: isinstance(v, bool)),
 }
 
 RECORDED_OPTIONS: tuple[str, ...] = tuple(_RECORDED)
 """The options a checkpoint's ``config.json`` records for its reconstructor
-(its ``reconstructor`` section: threshold, mirror, turns, level), which a
+(its ``reconstructor`` section), which a
 :class:`ReconstructorConfig` leaves at None to mean "as recorded". They
 belong to the network: the confidence head is trained towards the IoU of its
 query's mask (quality focal loss), not towards the probability that the query
 is a part, so the threshold that keeps the right parts is chosen on held-out
 data when the network is trained; only a network trained on mirrored objects
-predicts the same parts for an object and its mirror image, only one trained
-on turned (levelled) objects reads every turn (a levelled object) well. A warm start
+predicts the same parts for an object and its mirror image. A warm start
 (``objectrec train --init``) copies them, since they belong to the network it
 continues."""
 

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 import trimesh
@@ -16,22 +16,16 @@ __all__ = ["Frame", "canonical_frame", "check_mesh", "sample_surface"]
 
 @dataclass(frozen=True)
 class Frame:
-    """The similarity input frame -> canonical frame: ``(R x - centre) / scale``,
-    ``R`` a rotation about +Z (:mod:`.orient`'s levelling turn; the identity if none)."""
+    """The similarity input frame -> canonical frame: ``(x - centre) / scale``."""
 
     centre: np.ndarray
     scale: float
-    rotation: np.ndarray = field(default_factory=lambda: np.eye(3))
 
     def forward(self, x: np.ndarray) -> np.ndarray:
-        return (x @ self.rotation.T - self.centre) / self.scale
+        return (x - self.centre) / self.scale
 
     def inverse(self, x: np.ndarray) -> np.ndarray:
-        return (x * self.scale + self.centre) @ self.rotation
-
-    def direction(self, d: np.ndarray) -> np.ndarray:
-        """A canonical direction (an axis) in the input frame."""
-        return d @ self.rotation
+        return x * self.scale + self.centre
 
 
 def check_mesh(mesh: trimesh.Trimesh) -> None:
@@ -45,14 +39,11 @@ def check_mesh(mesh: trimesh.Trimesh) -> None:
         raise ReconstructionError("monoart: the mesh is degenerate (zero surface area)")
 
 
-def canonical_frame(mesh: trimesh.Trimesh, rotation: np.ndarray | None = None) -> Frame:
-    """Bounding-box centre at the origin, longest side 1 (the training data's
-    frame), of ``mesh`` turned by ``rotation`` (3, 3) if given."""
-    rotation = np.eye(3) if rotation is None else np.asarray(rotation, dtype=np.float64)
+def canonical_frame(mesh: trimesh.Trimesh) -> Frame:
+    """Bounding-box centre at the origin, longest side 1 (the training data's frame)."""
     v = np.asarray(mesh.vertices, dtype=np.float64)[np.unique(np.asarray(mesh.faces))]
-    v = v @ rotation.T
     lo, hi = v.min(0), v.max(0)
-    return Frame(centre=(lo + hi) / 2, scale=float((hi - lo).max()), rotation=rotation)
+    return Frame(centre=(lo + hi) / 2, scale=float((hi - lo).max()))
 
 
 def sample_surface(mesh: trimesh.Trimesh, count: int, seed: int, crease_share: float = 0.0):

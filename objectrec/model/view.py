@@ -27,8 +27,6 @@ import trimesh
 
 from objectrec.data.observation import fuse
 
-from .orient import level_angle, rotation_z
-
 __all__ = ["Cleaning", "clean", "network_view"]
 
 FLOATER_AREA = 0.01
@@ -113,18 +111,11 @@ def _drop_floaters(view: trimesh.Trimesh, cells: int) -> tuple[trimesh.Trimesh, 
 
 
 def network_view(
-    mesh: trimesh.Trimesh, resolution: int, seed: int = 0, level: bool = False
-) -> tuple[trimesh.Trimesh, np.ndarray, Cleaning]:
-    """(view, rotation (3, 3), cleaning): ``mesh`` cleaned and, unless
-    ``resolution`` is 0, re-observed through the training fuser at
-    ``resolution`` cells. The view is in the input's own coordinates;
-    ``rotation`` is the turn about +Z that lays it square (:func:`.orient.level_angle`,
-    with ``level``; else the identity), and the re-observation's grid is laid
-    along that turn's axes, as a training object's grid is along its sides."""
+    mesh: trimesh.Trimesh, resolution: int, seed: int = 0
+) -> tuple[trimesh.Trimesh, Cleaning]:
+    """``mesh`` cleaned and, unless ``resolution`` is 0, re-observed through the
+    training fuser at ``resolution`` cells (in the input's own coordinates)."""
     view, cleaning = clean(mesh, resolution or 96)
-    rotation = rotation_z(level_angle(view.vertices)) if level else np.eye(3)
     if resolution:
-        turned = trimesh.Trimesh(view.vertices @ rotation.T, view.faces, process=False)
-        fused, _ = fuse([turned], resolution=resolution, seed=seed)
-        view = trimesh.Trimesh(fused.vertices @ rotation, fused.faces, process=False)
-    return view, rotation, cleaning
+        view, _ = fuse([view], resolution=resolution, seed=seed)
+    return view, cleaning

@@ -30,7 +30,6 @@ from .recipe import load_recipe
 _MODEL_OPTIONS = ("queries", "d2", "decoder_layers", "triplane", "local_k", "position_bands")
 _TRAIN_OPTIONS = (
     "batch_size", "points", "match_score", "checkpoint_every", "device", "threads", "amp", "seed",
-    "turns", "level",
 )  # fmt: skip
 
 
@@ -82,14 +81,6 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--device", help="cpu or cuda")
     p.add_argument("--threads", type=int, help="torch CPU threads (0: torch's default)")
     p.add_argument("--amp", action=argparse.BooleanOptionalAction, help="bf16 autocast")
-    p.add_argument(
-        "--turns", action=argparse.BooleanOptionalAction,
-        help="turn objects by random quarter turns about +Z (the checkpoint is then read at four)",
-    )  # fmt: skip
-    p.add_argument(
-        "--level", action=argparse.BooleanOptionalAction,
-        help="lay objects square about +Z first, as the reconstructor lays its input",
-    )  # fmt: skip
     p.add_argument("--seed", type=int)
     p.add_argument(
         "--init", metavar="CHECKPOINT",

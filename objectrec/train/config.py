@@ -137,14 +137,6 @@ class TrainConfig:
     """Max gradient norm (paper: 0.1)."""
     flip: bool = True
     """Augment by mirroring objects in x (joints mirrored with them)."""
-    turns: bool = False
-    """Augment by turning objects by a random quarter turn about +Z (joints
-    turned with them); the checkpoint then records the four-turn ensemble
-    (``reconstructor.turns`` 4) for inference."""
-    level: bool = False
-    """Lay every object square about +Z first, as the reconstructor lays its
-    input (:func:`objectrec.train.targets.level`); the checkpoint then records
-    ``reconstructor.level``."""
     checkpoint_every: int = 200
     """Steps between checkpoints (and at the end of every stage)."""
     log_every: int = 10

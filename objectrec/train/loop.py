@@ -129,18 +129,6 @@ def _inherited_options(init: str | Path | None) -> dict | None:
     return {**options, "inherited_from": str(init)} if options else None
 
 
-def _trained_options(cfg: TrainConfig) -> dict[str, Any]:
-    """The reconstructor options a run's augmentation decides: a network
-    trained on turned objects is read at four turns, one trained on levelled
-    objects reads levelled input."""
-    out: dict[str, Any] = {}
-    if cfg.turns:
-        out["turns"] = 4
-    if cfg.level:
-        out["level"] = True
-    return out
-
-
 def _crease_share(roots: Sequence[str | Path]) -> float:
     """The ``crease_share`` every dataset in ``roots`` was sampled with (they must agree).
 
@@ -242,7 +230,6 @@ def _record(cfg: TrainConfig, init: str | Path | None, options: dict | None) -> 
     record: dict[str, Any] = {"train": cfg.to_dict()}
     if init is not None:
         record["init"] = str(init)
-    options = {**(options or {}), **_trained_options(cfg)}
     if options:
         record["reconstructor"] = options
     return record
@@ -265,9 +252,8 @@ def _batches(cfg: TrainConfig, start: _Start) -> Iterator[Batch]:
     model_cfg = start.model.cfg
     shards = ShardDataset(list(cfg.data), classes=model_cfg.part_classes, cache_shards=10**6)
     data = TrainingSet(
-        shards, cfg.points, cfg.flip, model_cfg.categories, seed=cfg.seed + start.step,
-        turns=cfg.turns, level=cfg.level,
-    )  # fmt: skip
+        shards, cfg.points, cfg.flip, model_cfg.categories, seed=cfg.seed + start.step
+    )
     seed = cfg.seed * 1000 + start.stage * 100 + start.step
     loader = DataLoader(
         data, batch_size=cfg.batch_size,

@@ -19,16 +19,11 @@ from torch.utils.data import Dataset
 
 from assetio import JointType
 from objectrec.data.targets import JOINT_TYPES
-from objectrec.model.orient import level_angle, quarter_turn, rotation_z
 
-__all__ = [
-    "Batch", "PartTargets", "TrainingSet", "collate_parts", "flip_x", "level", "rigid_parts",
-    "turn_z",
-]  # fmt: skip
+__all__ = ["Batch", "PartTargets", "TrainingSet", "collate_parts", "flip_x", "rigid_parts"]
 
-_FIXED, _REVOLUTE, _CONTINUOUS, _PRISMATIC = (
-    JOINT_TYPES.index(t)
-    for t in (JointType.FIXED, JointType.REVOLUTE, JointType.CONTINUOUS, JointType.PRISMATIC)
+_FIXED, _REVOLUTE, _CONTINUOUS = (
+    JOINT_TYPES.index(t) for t in (JointType.FIXED, JointType.REVOLUTE, JointType.CONTINUOUS)
 )
 
 
@@ -129,53 +124,18 @@ def flip_x(points, normals, parts: PartTargets):
     return points * m, normals * m, replace(parts, axis=axis, pivot=parts.pivot * m)
 
 
-def turn_z(points, normals, parts: PartTargets, rotation: np.ndarray):
-    """Turn an object by ``rotation`` (3, 3), a rotation about +Z: points,
-    normals, axes and pivots alike (a proper rotation keeps every axis's sense)."""
-    r = torch.as_tensor(rotation, dtype=points.dtype)
-    rt = r.T.to(parts.axis.dtype)
-    return points @ r.T, normals @ r.T, replace(parts, axis=parts.axis @ rt, pivot=parts.pivot @ rt)
-
-
-def level(points, normals, parts: PartTargets):
-    """The object laid square about +Z as the reconstructor lays its input
-    (:func:`objectrec.model.orient.level_angle` on these points), then put back
-    in the canonical frame (bounding-box centre at the origin, longest side 1):
-    pivots and prismatic ranges follow."""
-    angle = level_angle(points.numpy())
-    if angle == 0.0:
-        return points, normals, parts
-    points, normals, parts = turn_z(points, normals, parts, rotation_z(angle))
-    lo, hi = points.min(0).values, points.max(0).values
-    centre, scale = (lo + hi) / 2, float((hi - lo).max())
-    prismatic = (parts.joint_type == _PRISMATIC)[:, None]
-    limits = torch.where(prismatic, parts.limits / scale, parts.limits)
-    pivot = (parts.pivot - centre.to(parts.pivot.dtype)) / scale
-    return (points - centre) / scale, normals, replace(parts, pivot=pivot, limits=limits)
-
-
 class TrainingSet(Dataset):
     """A :class:`~objectrec.data.dataset.ShardDataset` as training examples.
 
     Each item: (points (M, 3), normals (M, 3), labels (M,), category index,
     :class:`PartTargets`), with ``points`` drawn at random from the item's
-    points; with ``level``, laid square about +Z (:func:`level`); with
-    ``turns``, turned by a random quarter turn about +Z (:func:`turn_z`); with
-    ``flip``, mirrored in x half of the time (:func:`flip_x`).
+    points and, with ``flip``, mirrored in x half of the time (:func:`flip_x`).
     """
 
     def __init__(
-        self,
-        shards,
-        points: int,
-        flip: bool,
-        categories: Sequence[str],
-        seed: int = 0,
-        turns: bool = False,
-        level: bool = False,
+        self, shards, points: int, flip: bool, categories: Sequence[str], seed: int = 0
     ) -> None:
         self.shards, self.points, self.flip = shards, points, flip
-        self.turns, self.level = turns, level
         self.categories = {c: k for k, c in enumerate(categories)}
         self.rng = np.random.default_rng(seed)
 
@@ -189,11 +149,6 @@ class TrainingSet(Dataset):
         take = torch.from_numpy(self.rng.choice(M, size=min(self.points, M), replace=False))
         points, normals = item["points"][take], item["normals"][take]
         parts = replace(parts, masks=parts.masks[:, take])
-        if self.level:
-            points, normals, parts = level(points.float(), normals.float(), parts)
-        if self.turns:
-            k = int(self.rng.integers(4))
-            points, normals, parts = turn_z(points, normals, parts, quarter_turn(k))
         if self.flip and self.rng.random() < 0.5:
             points, normals, parts = flip_x(points, normals, parts)
         return points, normals, labels[take], self.categories.get(item["category"], -1), parts

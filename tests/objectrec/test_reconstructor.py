@@ -20,18 +20,14 @@ from objectrec.model.predict import (
     MirrorConfig,
     Prediction,
     _View,
-    map_back,
     match_views,
     merge_mirrored,
-    merge_views,
-    view_transforms,
 )
 from objectrec.model.reconstructor import MonoArtReconstructor
 from objectrec.model.settings import ReconstructorConfig
 from objectrec.protocol import (
     CLEANING_KEY,
     CONFIDENCE_KEY,
-    LEVEL_KEY,
     POINT_LABELS_KEY,
     PREDICTED_CATEGORY_KEY,
     REFINEMENT_KEY,
@@ -107,7 +103,6 @@ def test_structure_in_the_input_frame(random_net, cabinet):
     assert set(obj.metadata) == {
         CLEANING_KEY,
         CONFIDENCE_KEY,
-        LEVEL_KEY,
         POINT_LABELS_KEY,
         PREDICTED_CATEGORY_KEY,
         REFINEMENT_KEY,
@@ -401,47 +396,6 @@ def test_the_mirror_ensemble_maps_the_mirror_image_back():
         np.testing.assert_allclose(
             getattr(merged, field.name), getattr(a, field.name), atol=1e-12, err_msg=field.name
         )
-
-
-def _moved(a: _View, transform: np.ndarray, perm: np.ndarray) -> _View:
-    """What an equivariant network predicts for the points moved by
-    ``transform`` (orthogonal): ``a``'s query i as query ``perm[i]``, vectors
-    moved, angular axes as pseudo-vectors (times the determinant)."""
-    Q = len(perm)
-    axis = a.axis @ transform.T
-    axis[ANGULAR[a.type_logprob.argmax(-1)]] *= np.sign(np.linalg.det(transform))
-
-    def put(x):
-        out = np.empty_like(x)
-        out[perm] = x
-        return out
-
-    parent = np.empty_like(a.parent_logprob)
-    parent[np.ix_(perm, np.concatenate([perm, [Q]]))] = a.parent_logprob
-    return _View(
-        masks=put(a.masks), confidence=put(a.confidence), type_logprob=put(a.type_logprob),
-        axis=put(axis), pivot=put(a.pivot @ transform.T), limits=put(a.limits),
-        part_logprob=put(a.part_logprob), parent_logprob=parent,
-        centroids=put(a.centroids @ transform.T), category_logprob=a.category_logprob,
-    )  # fmt: skip
-
-
-@pytest.mark.parametrize("k", range(8))
-def test_every_turned_and_mirrored_view_maps_back(k):
-    """Each view of the four-turn, mirrored ensemble (:func:`view_transforms`),
-    as an equivariant network would predict it, maps back onto the object's own
-    prediction: merged with it (:func:`merge_views`) or alone (:func:`map_back`)."""
-    rng = np.random.default_rng(10 + k)
-    a = _random_view(rng)
-    transform = view_transforms(4, mirror=True)[k]
-    b = _moved(a, transform, rng.permutation(5))
-    merged = merge_views(a, b, transform, ANGULAR, weight=0.25)
-    back = map_back(_moved(a, transform, np.arange(5)), transform, ANGULAR)
-    for field in dataclasses.fields(_View):
-        for got in (merged, back):
-            np.testing.assert_allclose(
-                getattr(got, field.name), getattr(a, field.name), atol=1e-9, err_msg=field.name
-            )
 
 
 def _turned(v: np.ndarray, angle: float) -> np.ndarray:

@@ -50,12 +50,12 @@ def test_a_soup_of_small_pieces_has_no_floaters():
 
 def test_the_view_is_one_watertight_surface_over_the_input():
     mesh = _messy()
-    view, _, _ = network_view(mesh, resolution=48)
+    view, _ = network_view(mesh, resolution=48)
     assert view.is_watertight
     lo, hi = view.bounds
     assert np.allclose(lo, [-0.5, -0.27 - 0.03, -0.4], atol=2 / 48)
     assert np.allclose(hi, [0.5, 0.25, 0.4], atol=2 / 48)
-    same, _, _ = network_view(mesh, resolution=0)
+    same, _ = network_view(mesh, resolution=0)
     assert len(same.faces) == len(mesh.faces) - 81  # cleaned only
 
 
