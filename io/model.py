@@ -448,6 +448,15 @@ class ArticulatedObject:
     def is_articulated(self) -> bool:
         return bool(self.movable_joints)
 
+    def subtree(self, link: str) -> tuple[str, ...]:
+        """``link`` and every link below it (what moves when its joint does)."""
+        out, stack = [], [link]
+        while stack:
+            name = stack.pop()
+            out.append(name)
+            stack += [j.child for j in self.joints if j.parent == name]
+        return tuple(out)
+
     def depth(self) -> int:
         """Number of movable joints on the longest root-to-leaf chain."""
         depth = {self.root.name: 0}

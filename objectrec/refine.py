@@ -322,15 +322,6 @@ def _free(depths: np.ndarray, tolerance: float) -> int:
     return int(bad[0]) if len(bad) else len(depths)
 
 
-def _subtree(obj: ArticulatedObject, link: str) -> set[str]:
-    out, stack = set(), [link]
-    while stack:
-        name = stack.pop()
-        out.add(name)
-        stack += [j.child for j in obj.joints if j.parent == name]
-    return out
-
-
 def _move_pivot(obj: ArticulatedObject, joint: Joint, delta: np.ndarray) -> ArticulatedObject:
     """``obj`` with ``joint``'s frame moved by ``delta`` (object frame) and the
     child's mesh and its joints moved back, so that nothing moves at rest."""
@@ -402,7 +393,7 @@ def refine(obj: ArticulatedObject, config: RefineConfig | None = None) -> Articu
 def _refine_joint(obj, name, rest, occupancy, size, tol, cfg):
     joint = next(j for j in obj.joints if j.name == name)
     report = JointReport(limits_before=joint.limits, limits=joint.limits)
-    moving = _subtree(obj, joint.child)
+    moving = set(obj.subtree(joint.child))
     part_meshes = [rest[n] for n in moving if n in rest]
     base_meshes = [rest[n] for n in rest if n not in moving]
     if not part_meshes:

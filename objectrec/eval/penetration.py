@@ -45,15 +45,6 @@ def _base_scene(gt: ArticulatedObject) -> Occupancy | None:
     return Occupancy(trimesh.util.concatenate(meshes))
 
 
-def _subtree(obj: ArticulatedObject, link: str) -> list[str]:
-    out, stack = [], [link]
-    while stack:
-        name = stack.pop()
-        out.append(name)
-        stack += [j.child for j in obj.joints if j.parent == name]
-    return out
-
-
 def swept_penetration(
     pred: ArticulatedObject,
     gt: ArticulatedObject,
@@ -82,7 +73,7 @@ def swept_penetration(
     posed = [forward_kinematics(pred, q) for q in states]
     penetrating = 0
     for joint in movable:
-        names = [n for n in _subtree(pred, joint.child) if n in local]
+        names = [n for n in pred.subtree(joint.child) if n in local]
         if not names:
             continue
         clouds = [

@@ -212,3 +212,18 @@ def test_objects_pickle_for_worker_processes():
     assert dict(back.metadata) == {"a": 1} and back.category == "X"
     with pytest.raises(TypeError):
         back.metadata["b"] = 2  # still read-only
+
+
+def test_subtree_is_a_link_and_everything_below_it():
+    obj = ArticulatedObject(
+        "o",
+        links=(_link("a"), _link("b"), _link("c"), _link("d")),
+        joints=(
+            _hinge("ab", "a", "b"),
+            _hinge("bc", "b", "c"),
+            Joint("ad", JointType.FIXED, "a", "d"),
+        ),
+    )
+    assert set(obj.subtree("b")) == {"b", "c"}
+    assert set(obj.subtree("a")) == {"a", "b", "c", "d"}
+    assert obj.subtree("c") == ("c",)
