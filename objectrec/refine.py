@@ -310,8 +310,9 @@ def sweep(
             moved.append(_rotate(points, pivot, axis, f * span))
     moved = np.concatenate(moved)
     depth = occupancy.depth(moved)
-    away, _ = own.query(moved, k=1)
-    depth[away <= tolerance] = 0.0
+    inside = np.flatnonzero(depth > 0.0)  # only these can be the part's own place at rest
+    away, _ = own.query(moved[inside], k=1)
+    depth[inside[away <= tolerance]] = 0.0
     depth = depth.reshape(len(fractions), len(points))
     return np.quantile(depth, 1.0 - share, axis=1)
 
