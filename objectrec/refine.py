@@ -470,9 +470,15 @@ def _sweep_joint(occupancy, part, base, points, dense, kind, axis, pivots, limit
     grain = 0.05 * size  # outward distances closer than this are a tie: the prediction wins
 
     def depths(sense, pivot, span):
-        return sweep(
-            occupancy, own, points, kind, sense * axis, pivot, span, fractions, tol, cfg.share
-        )
+        # a few states at a time, up to the first that penetrates: :func:`_free` reads no further
+        out = []
+        for chunk in np.array_split(fractions, 3):
+            out.append(sweep(
+                occupancy, own, points, kind, sense * axis, pivot, span, chunk, tol, cfg.share
+            ))  # fmt: skip
+            if (out[-1] > tol).any():
+                break
+        return np.concatenate(out)
 
     def outward(sense, pivot, span):
         if kind is JointType.PRISMATIC:
