@@ -196,7 +196,9 @@ def evaluate_object(
         seed=config.seed,
     )
     # 5. physical plausibility: the predicted motions against the true base
-    joints, penetrating = swept_penetration(pred, gt, n_states=config.n_states, seed=config.seed)
+    joints, penetrating = swept_penetration(
+        pred, gt, scale, n_states=config.n_states, seed=config.seed
+    )
     return ObjectMetrics(
         cd=geo.cd,
         fscore=geo.fscore,

@@ -48,6 +48,7 @@ def _base_scene(gt: ArticulatedObject) -> Occupancy | None:
 def swept_penetration(
     pred: ArticulatedObject,
     gt: ArticulatedObject,
+    scale: float,
     *,
     n_states: int = 6,
     tolerance: float = 0.01,
@@ -55,15 +56,15 @@ def swept_penetration(
     seed: int = 0,
 ) -> tuple[int, int]:
     """(movable joints of ``pred``, how many of them penetrate ``gt``'s base)
-    (see the module doc); ``pred`` and ``gt`` in the same frame."""
+    (see the module doc); ``pred`` and ``gt`` in the same frame, ``scale``
+    :func:`~objectrec.eval.geometry.normalising_scale` of ``gt`` (1 / its longest side)."""
     movable = list(pred.movable_joints)
     if not movable:
         return 0, 0
     scene = _base_scene(gt)
     if scene is None:
         return len(movable), 0
-    whole = trimesh.util.concatenate(list(link_meshes(gt).values()))
-    tol = tolerance * float(np.ptp(whole.vertices, axis=0).max())
+    tol = tolerance / scale
     local = {}
     for k, link in enumerate(pred.links):
         if link.mesh is not None and len(link.mesh.faces):

@@ -27,6 +27,8 @@ WALL = 0.04
 """Walls this thick: a penetration is at most half a wall deep, and the sweep's
 tolerance is 1 % of the longest side (8 mm), so thinner walls hide the depth; the
 sweep's tie-break (furthest from the base's centre) still turns a part outwards."""
+WALLS = [pytest.param(WALL, id="wall-4cm"), pytest.param(0.02, id="wall-2cm")]
+"""The two wall thicknesses the sense tests run on."""
 X, Y = WIDTH / 2, DEPTH / 2
 INNER_X = X - WALL
 DOOR_THICKNESS = 0.02
@@ -174,16 +176,7 @@ def _far_edge_y(obj: ArticulatedObject, q: float) -> float:
     return float((far @ pose[:3, :3].T + pose[:3, 3])[:, 1].mean())
 
 
-@pytest.mark.parametrize(
-    "wall",
-    [
-        pytest.param(WALL, id="wall-4cm"),
-        pytest.param(
-            0.02,
-            id="wall-2cm",
-        ),
-    ],
-)
+@pytest.mark.parametrize("wall", WALLS)
 def test_door_predicted_to_open_inwards_comes_back_opening_outwards(wall):
     inner = X - wall
     obj = _jointed(
@@ -238,16 +231,7 @@ def test_drawer_predicted_with_half_its_travel_gets_its_cavitys(box_depth, trave
     assert _report(refined)["verdict"] == "ok"
 
 
-@pytest.mark.parametrize(
-    "wall",
-    [
-        pytest.param(WALL, id="wall-4cm"),
-        pytest.param(
-            0.02,
-            id="wall-2cm",
-        ),
-    ],
-)
+@pytest.mark.parametrize("wall", WALLS)
 def test_drawer_predicted_to_slide_inwards_comes_back_sliding_out(wall):
     obj = _jointed(
         _drawer(0.3, wall),
