@@ -9,13 +9,17 @@ objects under ``--out/worst/`` (see docs/eval.md). ``--mesher NAME`` and
 ``--yaw DEG|random`` say how each object is observed; ``--grid`` runs every
 mesher at every yaw of :data:`.grid.GRID_YAWS`, each cell's files in its own
 sub-folder, and writes ``robustness.md``, ``robustness.json`` and
-``robustness.png`` under ``--out``.
+``robustness.png`` under ``--out``. ``--atlas`` also classifies every part
+(:mod:`.atlas`): ``atlas.json``, ``atlas.md`` and ``atlas/<class>.png``;
+``--held-out`` keeps a procedural split's held-out structural variants only.
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import logging
+import math
 import sys
 import time
 from pathlib import Path
@@ -23,13 +27,14 @@ from pathlib import Path
 from objectrec import registry
 from objectrec.data.meshers import MESHERS
 
-from .datasets import DatasetError, open_dataset, parse_yaw
+from .atlas import write_atlas
+from .datasets import Dataset, DatasetError, open_dataset, parse_yaw
 from .grid import GRID_YAWS, cell_dir, cell_figures, write_grid
 from .metrics import EvalConfig
 from .report import write_report
 from .runner import evaluate_dataset
 from .samples import DEFAULT_OBSERVATION_POINTS
-from .worst import write_worst_cases
+from .worst import worst_order, write_worst_cases
 
 log = logging.getLogger("objectrec.eval")
 
@@ -109,6 +114,17 @@ def _parser() -> argparse.ArgumentParser:
         "worst/<rank>_<category>_<object>.png, prediction beside truth, at rest and open "
         "(default 0: none)",
     )
+    p.add_argument(
+        "--atlas",
+        action="store_true",
+        help="classify every true part (found, missed, split, wrong type/axis/pivot) and "
+        "predicted part (matched, spurious): atlas.json, atlas.md, atlas/<class>.png",
+    )
+    p.add_argument(
+        "--held-out",
+        action="store_true",
+        help="procedural splits: only the structural variants no training run sees",
+    )
     p.add_argument("-v", "--verbose", action="count", default=0)
     return p
 
@@ -173,6 +189,8 @@ def main(argv: list[str]) -> int:
                 points=args.obs_points,
                 seed=args.seed,
             ).head(args.limit)
+            if args.held_out:
+                dataset = _held_out_only(dataset)
         except DatasetError as e:
             sys.stderr.write(f"objectrec eval: {e}\n")
             return 2
@@ -223,9 +241,10 @@ def _run(reconstructor, dataset, config: EvalConfig, args, out: Path, options: d
             workers=args.workers,
             progress=progress,
             keep_worst=args.worst,
+            atlas=args.atlas,
         )
     wall = time.perf_counter() - t0
-    worst = write_worst_cases(out, results)
+    worst = write_worst_cases(out, _worst_only(results, args.worst) if args.atlas else results)
     meta = {
         "reconstructor": reconstructor.name,
         "reconstructor_spec": args.reconstructor,
@@ -256,4 +275,39 @@ def _run(reconstructor, dataset, config: EvalConfig, args, out: Path, options: d
         f"\nwrote {out}/metrics.json, table.md, objects.csv, "
         "categories.png, errors.png" + (f", worst/ ({len(worst)} images)" if worst else "") + "\n"
     )
+    if args.atlas:
+        a = write_atlas(
+            out, results, title=f"{reconstructor.name} on {what}", held_out=_held_out_variants()
+        )["overall"]
+        share = a["small_missed_share"]
+        sys.stdout.write(
+            f"atlas: {a['true']} true movable parts: {a['found']} found, {a['missed']} missed "
+            f"({a['missed_small']} under 3 % of the surface: "
+            f"{100 * share if share is not None else math.nan:.1f} % of all), {a['split']} split, "
+            f"{a['wrong_type']} wrong type, {a['wrong_axis']} wrong axis, "
+            f"{a['wrong_pivot']} wrong pivot; {a['spurious']} spurious of {a['predicted']} "
+            f"predicted\nwrote {out}/atlas.json, atlas.md, atlas/\n"
+        )
     return summary
+
+
+def _worst_only(results: list, n: int) -> list:
+    """``results`` with the prediction and truth dropped from all but the ``n`` worst."""
+    ranked = sorted(
+        (i for i, r in enumerate(results) if r.ok), key=lambda i: worst_order(results[i].metrics, i)
+    )
+    drawn = set(ranked[:n])
+    return [
+        r if i in drawn else dataclasses.replace(r, prediction=None, truth=None)
+        for i, r in enumerate(results)
+    ]
+
+
+def _held_out_only(dataset: Dataset) -> Dataset:
+    """The objects of a procedural split (or shards) whose variant training never sees."""
+    held = _held_out_variants()
+    if held is None or not dataset.name.startswith(("procedural:", "shards:")):
+        raise DatasetError(f"{dataset.name}: --held-out needs a procedural split or shards")
+    # a procedural key's loader arguments are (category, seed, variant)
+    keys = tuple(k for k in dataset.keys if k[2][2] in held.get(k[1], ()))
+    return dataclasses.replace(dataset, keys=keys)

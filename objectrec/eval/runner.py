@@ -12,7 +12,9 @@ With ``keep_worst=N`` the results of the N worst-scored objects (the order of
 :func:`.worst.worst_order`) also carry the prediction and the truth, in the
 frame the metrics used, for :func:`.worst.write_worst_cases`. Only those N are
 held: a result that drops out of the N worst loses its objects as soon as a
-worse one arrives.
+worse one arrives. With ``atlas=True`` every scored result carries its
+:class:`.atlas.ObjectAtlas` and keeps its prediction and truth (for the
+atlas's contact sheets).
 """
 
 from __future__ import annotations
@@ -29,6 +31,7 @@ from assetio import ArticulatedObject, AssetError
 from objectrec.protocol import ReconstructionError, Reconstructor
 from objectrec.workers import process_pool
 
+from .atlas import ObjectAtlas, atlas_object
 from .datasets import Dataset
 from .matching import LabelError
 from .metrics import EvalConfig, ObjectMetrics, evaluate_object
@@ -56,6 +59,7 @@ class ObjectResult:
             frame, kept only when asked (``keep=True``, ``keep_worst``), else None.
         variant: the true object's structural variant (its ``metadata``), None
             when it has none (PartNet-Mobility, examples) or did not load.
+        atlas: its parts classified (:mod:`.atlas`), only when asked, else None.
     """
 
     name: str
@@ -67,6 +71,7 @@ class ObjectResult:
     prediction: ArticulatedObject | None = field(default=None, repr=False, compare=False)
     truth: ArticulatedObject | None = field(default=None, repr=False, compare=False)
     variant: str | None = None
+    atlas: ObjectAtlas | None = field(default=None, repr=False)
 
     @property
     def ok(self) -> bool:
@@ -88,10 +93,12 @@ def evaluate_sample(
     config: EvalConfig | None = None,
     *,
     keep: bool = False,
+    atlas: bool = False,
 ) -> ObjectResult:
     """Reconstruct and score one sample; failures are recorded, not raised.
 
-    ``keep``: a scored result also carries the prediction and the truth.
+    ``keep``: a scored result also carries the prediction and the truth;
+    ``atlas``: and its :class:`.atlas.ObjectAtlas`.
     """
     config = config or EvalConfig()
     variant = sample.gt.metadata.get("variant")
@@ -109,17 +116,27 @@ def evaluate_sample(
         return result(time.perf_counter() - t0, 0.0, None, str(e))
     seconds = time.perf_counter() - t0
     t1 = time.perf_counter()
+    kept: dict = {}
     try:
         metrics = evaluate_object(pred, sample.gt, sample.points, sample.labels, config)
+        if atlas:
+            points, labels = sample.points, sample.labels
+            kept["atlas"] = atlas_object(pred, sample.gt, points, labels, metrics, config)
     except (LabelError, AssetError) as e:
         log.warning("%s: cannot score the prediction: %s", sample.name, e)
         return result(seconds, time.perf_counter() - t1, None, str(e))
-    kept = {"prediction": pred, "truth": sample.gt} if keep else {}
+    if keep:
+        kept.update(prediction=pred, truth=sample.gt)
     return result(seconds, time.perf_counter() - t1, metrics, **kept)
 
 
 def _run_one(
-    reconstructor: Reconstructor, dataset: Dataset, i: int, config: EvalConfig, keep: bool
+    reconstructor: Reconstructor,
+    dataset: Dataset,
+    i: int,
+    config: EvalConfig,
+    keep: bool,
+    atlas: bool = False,
 ) -> ObjectResult:
     try:
         sample = dataset.load(i)
@@ -127,7 +144,7 @@ def _run_one(
         name, category = dataset.keys[i][:2]
         log.warning("%s: cannot load: %s", name, e)
         return ObjectResult(name, category, math.nan, 0.0, None, f"load: {e}")
-    return evaluate_sample(reconstructor, sample, config, keep=keep)
+    return evaluate_sample(reconstructor, sample, config, keep=keep, atlas=atlas)
 
 
 _WORKER: dict[str, object] = {}
@@ -138,8 +155,8 @@ def _init_worker(reconstructor: Reconstructor, dataset: Dataset) -> None:
     _WORKER.update(reconstructor=reconstructor, dataset=dataset)
 
 
-def _run_in_worker(i: int, config: EvalConfig, keep: bool) -> ObjectResult:
-    return _run_one(_WORKER["reconstructor"], _WORKER["dataset"], i, config, keep)
+def _run_in_worker(i: int, config: EvalConfig, keep: bool, atlas: bool) -> ObjectResult:
+    return _run_one(_WORKER["reconstructor"], _WORKER["dataset"], i, config, keep, atlas)
 
 
 def evaluate_dataset(
@@ -150,19 +167,21 @@ def evaluate_dataset(
     workers: int = 1,
     progress: Progress | None = None,
     keep_worst: int = 0,
+    atlas: bool = False,
 ) -> list[ObjectResult]:
     """Every object of ``dataset`` reconstructed and scored, in dataset order.
 
-    ``keep_worst``: the N worst results keep their prediction and truth (module doc).
+    ``keep_worst``: the N worst results keep their prediction and truth (module doc);
+    ``atlas``: every result carries its atlas, and every one its prediction and truth.
     """
     config = config or EvalConfig()
     total = len(dataset)
-    keep = keep_worst > 0
+    keep = keep_worst > 0 or atlas
     results: list[ObjectResult | None] = [None] * total
     kept: dict[int, tuple] = {}  # index -> worst_order key, at most keep_worst of them
 
     def collect(i: int, result: ObjectResult) -> None:
-        if result.prediction is not None:
+        if result.prediction is not None and not atlas:
             kept[i] = worst_order(result.metrics, i)
             if len(kept) > keep_worst:  # drop the least bad of them
                 least = max(kept, key=kept.__getitem__)
@@ -175,12 +194,12 @@ def evaluate_dataset(
 
     if workers <= 1 or total <= 1:
         for i in range(total):
-            collect(i, _run_one(reconstructor, dataset, i, config, keep))
+            collect(i, _run_one(reconstructor, dataset, i, config, keep, atlas))
             if progress is not None:
                 progress(i + 1, total, results[i])
         return results  # type: ignore[return-value]
     with process_pool(workers, _init_worker, (reconstructor, dataset)) as pool:
-        futures = {pool.submit(_run_in_worker, i, config, keep): i for i in range(total)}
+        futures = {pool.submit(_run_in_worker, i, config, keep, atlas): i for i in range(total)}
         for done, future in enumerate(as_completed(futures), start=1):
             i = futures[future]
             collect(i, future.result())

@@ -58,9 +58,16 @@ def worst_order(metrics: ObjectMetrics, index: int) -> tuple[float, float, int]:
 
 
 def render_case(
-    prediction: ArticulatedObject, truth: ArticulatedObject, size: int = 256
+    prediction: ArticulatedObject,
+    truth: ArticulatedObject,
+    size: int = 256,
+    colors: tuple[dict, dict] | None = None,
 ) -> np.ndarray:
-    """(2 * size, 2 * size, 3) uint8: prediction | truth, at rest (top) and open (bottom)."""
+    """(2 * size, 2 * size, 3) uint8: prediction | truth, at rest (top) and open (bottom).
+
+    ``colors``: (prediction's, truth's) RGB in [0, 1] per link name; default
+    :func:`assetio.render.part_colors` of each.
+    """
     objects = (prediction, truth)
     posed = [[link_meshes(obj, q) for q in (None, object_states(obj, 2)[-1])] for obj in objects]
     corners = np.vstack(
@@ -69,10 +76,10 @@ def render_case(
     camera = PinholeCamera.oblique(np.array([corners.min(0), corners.max(0)]), size)
     grid = np.empty((2 * size, 2 * size, 3), dtype=np.uint8)
     for col, (obj, states) in enumerate(zip(objects, posed, strict=True)):
-        colors = part_colors(obj)
+        tint = part_colors(obj) if colors is None else colors[col]
         for row, meshes in enumerate(states):
             if meshes:
-                tile, _ = render(list(meshes.values()), [colors[n] for n in meshes], camera)
+                tile, _ = render(list(meshes.values()), [tint[n] for n in meshes], camera)
             else:  # no link has a mesh: nothing to see
                 tile = np.full((size, size, 3), np.round(np.multiply(BACKGROUND, 255)))
             grid[row * size : (row + 1) * size, col * size : (col + 1) * size] = tile
