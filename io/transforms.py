@@ -86,6 +86,8 @@ def _check_rotation(R: np.ndarray, where: str) -> np.ndarray:
         raise PoseError(f"{where}: rotation matrix must be 3x3, got {R.shape}")
     if not np.all(np.isfinite(R)):
         raise PoseError(f"{where}: rotation matrix contains a non-finite number")
+    if np.abs(R).max() > 1.0 + 1e-5:  # also keeps R @ R.T below overflow
+        raise PoseError(f"{where}: rotation matrix is not orthonormal")
     if not np.allclose(R @ R.T, np.eye(3), atol=1e-5):
         raise PoseError(f"{where}: rotation matrix is not orthonormal")
     if np.linalg.det(R) < 0:
