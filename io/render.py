@@ -1,9 +1,11 @@
 """Headless renders of articulated objects: each at several states across its range.
 
 Used by ``scenekit render`` (previews of a build) and ``objectrec eval``
-(worst cases). Rendering casts one ray per pixel with trimesh's ray intersector (Intel
-Embree through ``embreex`` when installed, which is what makes it fast) from a
-pinhole camera, so it needs no display, GPU or OpenGL. Shading is Lambert from
+(worst cases). Rendering casts one ray per pixel from a pinhole camera, so it
+needs no display, GPU or OpenGL: with open3d's ``RaycastingScene`` (Embree
+inside open3d, which the ``ml`` extra installs), else with trimesh's ray
+intersector (fast only with ``embreex``; its pure-numpy fallback is some
+hundred times slower and logs a warning). Shading is Lambert from
 a light over the camera's shoulder; every part has its own colour, the base is
 grey. The camera is fixed per object: oblique from the front (azimuth 35°,
 elevation 25°), fitted to the object's bounds over all its states, so the
@@ -17,6 +19,8 @@ together.
 
 from __future__ import annotations
 
+import functools
+import logging
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -27,6 +31,8 @@ from .kinematics import link_meshes
 from .model import ArticulatedObject, JointType
 
 __all__ = ["PinholeCamera", "object_states", "part_colors", "render", "render_object_strip"]
+
+log = logging.getLogger(__name__)
 
 BACKGROUND = (0.96, 0.96, 0.95)
 _BASE = (0.70, 0.70, 0.72)
@@ -85,15 +91,7 @@ def render(
     )
     owner = np.concatenate([np.full(len(m.faces), k) for k, m in enumerate(meshes)])
     origins, dirs = camera.rays()
-    # Without Embree, trimesh's fallback intersector holds every ray-box candidate
-    # at once: batches keep its memory bounded.
-    batch = len(dirs) if trimesh.ray.has_embree else 2048
-    hit = np.concatenate(
-        [
-            scene.ray.intersects_first(origins[k : k + batch], dirs[k : k + batch])
-            for k in range(0, len(dirs), batch)
-        ]
-    )
+    hit = _first_hits(scene, origins, dirs)
     seen = hit >= 0
     ids = np.where(seen, owner[np.maximum(hit, 0)], -1)
     normals = scene.face_normals[np.maximum(hit, 0)]
@@ -105,6 +103,45 @@ def render(
     image = (np.clip(rgb, 0.0, 1.0) * 255).round().astype(np.uint8)
     shape = (camera.height, camera.width)
     return image.reshape(*shape, 3), ids.reshape(shape)
+
+
+def _first_hits(mesh: trimesh.Trimesh, origins: np.ndarray, dirs: np.ndarray) -> np.ndarray:
+    """(N,) index of the face each ray (``origins``, ``dirs``: (N, 3)) hits first; -1: none."""
+    try:
+        import open3d as o3d
+    except ImportError:
+        return _trimesh_hits(mesh, origins, dirs)
+    scene = o3d.t.geometry.RaycastingScene()
+    scene.add_triangles(
+        o3d.core.Tensor(np.asarray(mesh.vertices, dtype=np.float32)),
+        o3d.core.Tensor(np.asarray(mesh.faces, dtype=np.uint32)),
+    )
+    rays = np.hstack([origins, dirs]).astype(np.float32)
+    cast = scene.cast_rays(o3d.core.Tensor(rays))
+    seen = np.isfinite(cast["t_hit"].numpy())
+    return np.where(seen, cast["primitive_ids"].numpy().astype(np.int64), -1)
+
+
+@functools.cache
+def _warn_slow() -> None:  # once per process, not once per image
+    log.warning(
+        "rendering without open3d or embreex: trimesh's numpy ray tracer is slow "
+        "(pip install 'scenekit[ml]' or 'scenekit[view]')"
+    )
+
+
+def _trimesh_hits(mesh: trimesh.Trimesh, origins: np.ndarray, dirs: np.ndarray) -> np.ndarray:
+    if not trimesh.ray.has_embree:
+        _warn_slow()
+    # Without Embree, trimesh's fallback intersector holds every ray-box candidate
+    # at once: batches keep its memory bounded.
+    batch = len(dirs) if trimesh.ray.has_embree else 2048
+    return np.concatenate(
+        [
+            mesh.ray.intersects_first(origins[k : k + batch], dirs[k : k + batch])
+            for k in range(0, len(dirs), batch)
+        ]
+    ).astype(np.int64)
 
 
 def object_states(obj: ArticulatedObject, n: int) -> list[dict[str, float]]:
