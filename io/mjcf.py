@@ -7,12 +7,16 @@ Written layout::
     <dir>/meshes/<link>_collision_<k>.obj   convex collision geoms (group 3)
 
 Each link is a ``<body>`` at its joint origin (the child frame at q = 0) with
-an explicit ``<inertial>``; revolute and continuous joints become ``hinge``,
-prismatic ``slide``, with ``range`` for limited ones; fixed joints have no
-joint element. A fixed-base object's root body hangs from the world at the
-placement; a free one gets a ``<freejoint>``. Jointed link pairs, and pairs
-whose collision shapes overlap at rest (a knob inside its cabinet's hull),
-are excluded from contact.
+an explicit ``<inertial>`` (the object's
+:attr:`~assetio.model.ArticulatedObject.inertials`); revolute and continuous
+joints become ``hinge``, prismatic ``slide``, with ``range`` for limited ones,
+and ``damping``, ``frictionloss`` and ``armature`` from
+:func:`assetio.physics.joint_dynamics`; each has a ``<position>`` actuator
+``drive_<joint>`` of the drive's stiffness (``ctrl`` is its target, 0 the rest
+state; its damping is the joint's). Fixed joints have no joint element. A
+fixed-base object's root body hangs from the world at the placement; a free
+one gets a ``<freejoint>``. Jointed link pairs, and pairs whose collision
+shapes overlap at rest (a knob inside its cabinet's hull), are excluded from contact.
 """
 
 from __future__ import annotations
@@ -28,12 +32,11 @@ from .colors import link_color
 from .meshio import save_obj
 from .model import ArticulatedObject, JointType, Link
 from .naming import safe_names
+from .physics import GRAVITY, JointDynamics, joint_dynamics
 from .placement import Placed
 from .transforms import quat_wxyz
 
 __all__ = ["write_mjcf"]
-
-_DAMPING = {"hinge": 0.5, "slide": 5.0}
 
 
 def _vec(v) -> str:
@@ -57,8 +60,11 @@ def write_mjcf(
     names = safe_names([link.name for link in obj.links])
 
     model, asset, world = _skeleton(obj.name, timestep, ground)
-    _add_body(world, asset, placed, names, meshes, obj.root.name, placed.transform, 0)
+    down = placed.transform[:3, :3].T @ np.array([0.0, 0.0, -GRAVITY])  # in the object frame
+    dynamics = joint_dynamics(obj, gravity=down)
+    _add_body(world, asset, placed, names, meshes, obj.root.name, placed.transform, 0, dynamics)
     _exclude_contacts(model, obj, names)
+    _add_drives(model, obj, dynamics)
 
     ET.indent(model)
     tmp = path.with_name(f".{path.name}.tmp")
@@ -80,7 +86,7 @@ def _skeleton(
         autolimits="true",
         inertiafromgeom="false",
     )
-    ET.SubElement(model, "option", timestep=repr(timestep), gravity="0 0 -9.81")
+    ET.SubElement(model, "option", timestep=repr(timestep), gravity=f"0 0 {-GRAVITY!r}")
     default = ET.SubElement(model, "default")
     ET.SubElement(default, "geom", condim="3", friction="0.8 0.01 0.001")
     asset = ET.SubElement(model, "asset")
@@ -99,6 +105,7 @@ def _add_body(
     link_name: str,
     T: np.ndarray,
     index: int,
+    dynamics: dict[str, JointDynamics],
 ) -> None:
     """Add ``link_name``'s body at ``T`` under ``parent``, then its children's, depth first."""
     obj = placed.object
@@ -115,16 +122,19 @@ def _add_body(
         ET.SubElement(body, "freejoint", name=f"{names[link_name]}_free")
     if joint is not None and joint.type is not JointType.FIXED:
         kind = "slide" if joint.type is JointType.PRISMATIC else "hinge"
+        dyn = dynamics[joint.name]
         attrs = {
             "name": joint.name,
             "type": kind,
             "axis": _vec(joint.axis),
-            "damping": repr(_DAMPING[kind]),
+            "damping": repr(dyn.damping),
+            "frictionloss": repr(dyn.friction),
+            "armature": repr(dyn.armature),
         }
         if joint.limits is not None:
             attrs["range"] = _vec(joint.limits)
         ET.SubElement(body, "joint", **attrs)
-    inertial = link.mass_properties
+    inertial = obj.inertials[link_name]
     ET.SubElement(
         body,
         "inertial",
@@ -134,7 +144,9 @@ def _add_body(
     )
     _add_meshes(body, asset, link, names[link.name], index, meshes)
     for k, child in enumerate(j for j in obj.ordered_joints if j.parent == link_name):
-        _add_body(body, asset, placed, names, meshes, child.child, child.origin, index + k + 1)
+        _add_body(
+            body, asset, placed, names, meshes, child.child, child.origin, index + k + 1, dynamics
+        )
 
 
 def _add_meshes(
@@ -189,3 +201,13 @@ def _exclude_contacts(model: ET.Element, obj: ArticulatedObject, names: dict[str
         contact = ET.SubElement(model, "contact")
         for a, b in pairs:
             ET.SubElement(contact, "exclude", body1=names[a], body2=names[b])
+
+
+def _add_drives(model: ET.Element, obj: ArticulatedObject, dynamics: dict[str, JointDynamics]):
+    """A position actuator per movable joint at its drive stiffness; ctrl 0 holds the rest."""
+    if not dynamics:
+        return
+    actuator = ET.SubElement(model, "actuator")
+    for joint in obj.movable_joints:
+        kp = repr(dynamics[joint.name].stiffness)
+        ET.SubElement(actuator, "position", name=f"drive_{joint.name}", joint=joint.name, kp=kp)

@@ -37,6 +37,8 @@ from .meshio import check_mesh
 
 __all__ = [
     "DEFAULT_DENSITY",
+    "DEFAULT_WALL_THICKNESS",
+    "MASS_RATIO_CAP",
     "ArticulatedObject",
     "Inertial",
     "Joint",
@@ -47,6 +49,15 @@ __all__ = [
 DEFAULT_DENSITY = 500.0
 """kg/m^3 used when a link gives none: between pine wood and MDF, a fair
 average for furniture and appliances made of panels."""
+
+DEFAULT_WALL_THICKNESS = 0.018
+"""m: the wall of a hollow part (an 18 mm panel). A link weighs the lighter of its
+solid and a shell of its surface this thick (see :attr:`Link.mass_properties`)."""
+
+MASS_RATIO_CAP = 100.0
+"""Heaviest over lightest link of one object, at most: lighter links are raised
+(see :attr:`ArticulatedObject.inertials`); PhysX and MuJoCo lose accuracy on
+joints between bodies of very different mass."""
 
 _MESHLESS_MASS = 1e-3
 """kg given to a link without a mesh (a helper link between two joints)."""
@@ -163,6 +174,28 @@ def mesh_inertial(mesh: trimesh.Trimesh, density: float) -> Inertial:
     return Inertial(mass=mass, com=np.asarray(props.center_mass), inertia=_symmetrise(inertia))
 
 
+def shell_inertial(mesh: trimesh.Trimesh, density: float, thickness: float) -> Inertial:
+    """Mass properties of a thin shell: ``mesh``'s surface, ``thickness`` thick, at ``density``.
+
+    Each triangle is a sheet of mass ``density * thickness * area``; its second
+    moment is exact for a triangle (``area / 12 * (sum v v^T + s s^T)``, ``s`` the
+    sum of its corners).
+    """
+    tri = np.asarray(mesh.triangles, dtype=np.float64)  # (F, 3, 3)
+    area = np.asarray(mesh.area_faces, dtype=np.float64)
+    total = float(area.sum())
+    if total <= 1e-12:
+        return _slab_inertial(mesh, density)
+    com = (area[:, None] * tri.mean(axis=1)).sum(axis=0) / total
+    v = tri - com
+    s = v.sum(axis=1)
+    second = (np.einsum("f,fij,fik->jk", area, v, v) + np.einsum("f,fj,fk->jk", area, s, s)) / 12.0
+    mass = density * thickness * total
+    second *= density * thickness
+    inertia = np.trace(second) * np.eye(3) - second
+    return Inertial(mass=mass, com=com, inertia=_symmetrise(inertia))
+
+
 def _slab_inertial(mesh: trimesh.Trimesh, density: float) -> Inertial:
     lo, hi = mesh.bounds
     extents = np.maximum(hi - lo, _MIN_THICKNESS)
@@ -186,11 +219,13 @@ class Link:
             link with no geometry.
         label: semantic class, e.g. ``"door"``, ``"drawer"``, ``"body"``.
         density: kg/m^3, used for the mass when ``inertial`` is not given.
-        inertial: explicit mass properties; computed from ``mesh`` and
-            ``density`` when None (see :func:`mesh_inertial`).
+        inertial: explicit mass properties; computed from ``mesh``,
+            ``density`` and ``wall_thickness`` when None (see
+            :attr:`mass_properties`).
         collision: convex pieces in the link frame, or None to use the convex
             hull of ``mesh`` (see :mod:`assetio.collision`).
         color: RGB in [0, 1] for display, or None for a colour by label.
+        wall_thickness: m, the wall of a hollow part; None: always solid.
     """
 
     name: str
@@ -200,6 +235,7 @@ class Link:
     inertial: Inertial | None = None
     collision: tuple[trimesh.Trimesh, ...] | None = None
     color: tuple[float, float, float] | None = None
+    wall_thickness: float | None = DEFAULT_WALL_THICKNESS
 
     def __post_init__(self) -> None:
         if not isinstance(self.name, str) or not self.name:
@@ -211,6 +247,14 @@ class Link:
         if not math.isfinite(density) or density <= 0:
             raise ModelError(f"{where}.density: must be a finite number > 0, got {self.density!r}")
         object.__setattr__(self, "density", density)
+        if self.wall_thickness is not None:
+            wall = float(self.wall_thickness)
+            if not math.isfinite(wall) or wall <= 0:
+                raise ModelError(
+                    f"{where}.wall_thickness: must be a finite number > 0 or None, "
+                    f"got {self.wall_thickness!r}"
+                )
+            object.__setattr__(self, "wall_thickness", wall)
         if self.inertial is not None and not isinstance(self.inertial, Inertial):
             raise ModelError(f"{where}.inertial: expected an Inertial")
         if self.collision is not None:
@@ -224,13 +268,23 @@ class Link:
 
     @cached_property
     def mass_properties(self) -> Inertial:
-        """The link's :class:`Inertial`: the explicit one, else from the mesh."""
+        """The link's :class:`Inertial`: the explicit one, else from the mesh.
+
+        From the mesh, the lighter of the solid (:func:`mesh_inertial`) and a
+        shell of its surface ``wall_thickness`` thick (:func:`shell_inertial`):
+        a carcass or a table is a box of panels, not a block, while a knob or
+        a thin panel, whose solid is the lighter, stays solid.
+        """
         if self.inertial is not None:
             return self.inertial
         if self.mesh is None:
             m = _MESHLESS_MASS
             return Inertial(mass=m, inertia=np.eye(3) * m * 1e-4)
-        return mesh_inertial(self.mesh, self.density)
+        solid = mesh_inertial(self.mesh, self.density)
+        if self.wall_thickness is None:
+            return solid
+        shell = shell_inertial(self.mesh, self.density, self.wall_thickness)
+        return shell if shell.mass < solid.mass else solid
 
 
 @dataclass(frozen=True, eq=False)
@@ -464,9 +518,22 @@ class ArticulatedObject:
             depth[joint.child] = depth[joint.parent] + int(joint.type.movable)
         return max(depth.values())
 
+    @cached_property
+    def inertials(self) -> Mapping[str, Inertial]:
+        """Link name -> the mass properties every writer exports: each link's
+        :attr:`Link.mass_properties`, a link lighter than the heaviest over
+        :data:`MASS_RATIO_CAP` raised to that (its inertia scaled alike)."""
+        props = {link.name: link.mass_properties for link in self.links}
+        floor = max(p.mass for p in props.values()) / MASS_RATIO_CAP
+        out = {}
+        for name, p in props.items():
+            k = floor / p.mass
+            out[name] = p if k <= 1.0 else Inertial(mass=floor, com=p.com, inertia=p.inertia * k)
+        return MappingProxyType(out)
+
     @property
     def mass(self) -> float:
-        return sum(link.mass_properties.mass for link in self.links)
+        return sum(p.mass for p in self.inertials.values())
 
     def isclose(self, other: ArticulatedObject, atol: float = 1e-6) -> bool:
         """Same tree, joints and link geometry within ``atol``."""

@@ -116,14 +116,19 @@ def newton_body_poses(stage: NewtonStage, model=None) -> dict[str, np.ndarray]:
 def drive_newton(
     usd_path: str | os.PathLike,
     targets: Mapping[str, float],
-    gains: Mapping[str, tuple[float, float]],
+    gains: Mapping[str, tuple[float, float]] | None = None,
     seconds: float = 2.0,
     dt: float = 0.002,
+    *,
+    drives: bool = True,
 ) -> DriveResult:
     """Simulate a stage with position drives on ``targets`` (joint prim path -> rad or m).
 
     ``gains`` gives (stiffness, damping) per driven joint in SI units
-    (N m/rad, N m s/rad; N/m, N s/m). Other joints keep the stage's drives.
+    (N m/rad, N m s/rad; N/m, N s/m); a joint it does not name keeps the
+    stage's own drive (the authored gains, target 0 unless in ``targets``).
+    ``drives=False`` turns every drive off (no stiffness, no damping; joint
+    friction and armature stay): what gravity alone does.
     """
     newton = _require("newton")
     stage = load_newton(usd_path)
@@ -131,11 +136,16 @@ def drive_newton(
     for path in targets:
         if path not in stage.joints:
             raise AssetError(f"{usd_path}: no joint at {path!r} (have {sorted(stage.joints)})")
-        ke, kd = gains[path]
+    position = int(newton.JointTargetMode.POSITION)
+    for path, (ke, kd) in (gains or {}).items():
         dof = b.joint_qd_start[stage.joints[path]]
         b.joint_target_ke[dof] = ke
         b.joint_target_kd[dof] = kd
-        b.joint_target_mode[dof] = int(newton.JointTargetMode.POSITION)
+        b.joint_target_mode[dof] = position
+    if not drives:
+        for dof in range(len(b.joint_target_ke)):
+            b.joint_target_ke[dof] = b.joint_target_kd[dof] = 0.0
+            b.joint_target_mode[dof] = int(newton.JointTargetMode.NONE)
     model = stage.finalize()
     # gains and modes must be final before the solver is made: it builds actuators from them
     solver = newton.solvers.SolverMuJoCo(model, use_mujoco_cpu=True)
@@ -171,29 +181,42 @@ def drive_newton(
 def drive_mujoco(
     path: str | os.PathLike,
     targets: Mapping[str, float],
-    gains: Mapping[str, tuple[float, float]],
+    gains: Mapping[str, tuple[float, float]] | None = None,
     seconds: float = 2.0,
+    *,
+    drives: bool = True,
 ) -> DriveResult:
-    """Load an MJCF or URDF in MuJoCo, add position actuators on ``targets``, simulate.
+    """Load an MJCF or URDF in MuJoCo and drive ``targets`` (joint name -> rad or m).
 
-    ``targets``: joint name -> rad or m; ``gains``: joint name -> (kp, kv), SI.
+    A joint with a position actuator of its own (``drive_<joint>``, as
+    :func:`assetio.mjcf.write_mjcf` writes) is driven by it at its gains (the
+    joint's damping as the drive's); ``gains`` (joint name -> (kp, kv), SI)
+    replace them, or add an actuator where there is none (a URDF).
+    ``drives=False`` zeroes every actuator and every joint's damping (joint
+    friction and armature stay): what gravity alone does.
     """
     mujoco = _require("mujoco")
     spec = mujoco.MjSpec.from_file(str(path))
+    own = {a.target: a for a in spec.actuators if a.trntype == mujoco.mjtTrn.mjTRN_JOINT}
     for name in targets:
-        kp, kv = gains[name]
-        spec.add_actuator(
-            name=f"drive_{name}",
-            target=name,
-            trntype=mujoco.mjtTrn.mjTRN_JOINT,
-            gainprm=[kp] + [0.0] * 9,
-            biasprm=[0.0, -kp, -kv] + [0.0] * 7,
-            biastype=mujoco.mjtBias.mjBIAS_AFFINE,
+        if name not in own and (gains is None or name not in gains):
+            raise AssetError(f"{path}: joint {name!r} has no actuator and no gains were given")
+    for name, (kp, kv) in (gains or {}).items():
+        act = own.get(name) or spec.add_actuator(
+            name=f"drive_{name}", target=name, trntype=mujoco.mjtTrn.mjTRN_JOINT
         )
+        act.gainprm = [kp] + [0.0] * 9
+        act.biasprm = [0.0, -kp, -kv] + [0.0] * 7
+        act.biastype = mujoco.mjtBias.mjBIAS_AFFINE
+        own[name] = act
     model = spec.compile()
+    if not drives:
+        model.actuator_gainprm[:] = 0.0
+        model.actuator_biasprm[:] = 0.0
+        model.dof_damping[:] = 0.0
     data = mujoco.MjData(model)
     for name, value in targets.items():
-        data.ctrl[model.actuator(f"drive_{name}").id] = value
+        data.ctrl[model.actuator(own[name].name).id] = value
     mujoco.mj_forward(model, data)
     start = data.xpos.copy()
     for _ in range(math.ceil(seconds / model.opt.timestep)):

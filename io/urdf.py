@@ -10,7 +10,11 @@ Mesh paths in the URDF are relative to the URDF's folder. Semantic labels and
 the category travel in ``<scenekit label=...>`` / ``<scenekit category=...>``
 elements, which other URDF parsers ignore; a ``<mujoco><compiler .../>``
 element lets MuJoCo load the file as it is (keeping paths and visuals).
-Floats are written with 17 significant digits, so a round trip is exact up to
+Masses are the object's :attr:`~assetio.model.ArticulatedObject.inertials`;
+every movable joint carries ``<dynamics damping= friction=>`` from
+:func:`assetio.physics.joint_dynamics` with the object upright (gravity along
+the object's -Z), the same values as its MJCF and USD; URDF has no drive
+stiffness or armature. Floats are written with 17 significant digits, so a round trip is exact up to
 the OBJ text precision (12 digits).
 """
 
@@ -29,6 +33,7 @@ from .errors import AssetError, FormatError
 from .meshio import load_mesh, save_obj
 from .model import ArticulatedObject, Inertial, Joint, Link
 from .naming import safe_names
+from .physics import joint_dynamics
 from .transforms import make_transform
 
 __all__ = ["read_urdf", "write_urdf"]
@@ -75,7 +80,7 @@ def write_urdf(obj: ArticulatedObject, path: str | os.PathLike) -> Path:
         el = ET.SubElement(robot, "link", name=link.name)
         if link.label:
             ET.SubElement(el, "scenekit", label=link.label)
-        inertial = link.mass_properties
+        inertial = obj.inertials[link.name]
         ine = ET.SubElement(el, "inertial")
         _origin(ine, make_transform(translation=inertial.com))
         ET.SubElement(ine, "mass", value=_num(inertial.mass))
@@ -106,6 +111,7 @@ def write_urdf(obj: ArticulatedObject, path: str | os.PathLike) -> Path:
             _origin(col, np.eye(4))
             ET.SubElement(ET.SubElement(col, "geometry"), "mesh", filename=rel)
 
+    dynamics = joint_dynamics(obj)
     for joint in obj.ordered_joints:
         el = ET.SubElement(robot, "joint", name=joint.name, type=joint.type.value)
         _origin(el, joint.origin)
@@ -117,6 +123,8 @@ def write_urdf(obj: ArticulatedObject, path: str | os.PathLike) -> Path:
             if joint.limits is not None:
                 limit.update(lower=_num(joint.limits[0]), upper=_num(joint.limits[1]))
             ET.SubElement(el, "limit", **limit)
+            dyn = dynamics[joint.name]
+            ET.SubElement(el, "dynamics", damping=_num(dyn.damping), friction=_num(dyn.friction))
 
     ET.indent(robot)
     tmp = path.with_name(f".{path.name}.tmp")

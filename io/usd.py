@@ -9,7 +9,8 @@ Layout (see DESIGN.md, "The USD stage")::
         <link>                  Xform: RigidBodyAPI, MassAPI (mass, CoM, inertia)
             visual              Mesh with display colour
             collision_<k>       Mesh, CollisionAPI + MeshCollisionAPI convexHull, guide
-        joints/<name>           Revolute/Prismatic/FixedJoint, body0 = parent
+        joints/<name>           Revolute/Prismatic/FixedJoint, body0 = parent; DriveAPI,
+                                NewtonJointAPI friction/armature (assetio.physics)
         joints/root             FixedJoint world -> root link (fixed-base objects)
 
 Links are siblings, each placed at its rest pose relative to the object Xform.
@@ -17,6 +18,11 @@ UsdPhysics joints turn or slide along one axis of their joint frame; we use
 X and rotate both local frames so that X is the joint's axis, so the frames
 coincide at q = 0. Revolute limits, drive gains and joint state are written in
 degrees (UsdPhysics' convention); everything else in metres and kilograms.
+Masses are the object's :attr:`~assetio.model.ArticulatedObject.inertials`;
+every movable joint's drive (stiffness, damping, target 0: it holds the rest
+state), friction and armature follow :func:`assetio.physics.joint_dynamics`,
+friction and armature as ``newton:friction`` / ``newton:armature``
+(NewtonJointAPI, what Newton's importer reads) and ``physxJoint:armature``.
 Names that are not valid prim names are made so, and the original name is
 kept in ``scenekit:name``.
 """
@@ -37,8 +43,9 @@ from .collision import collision_pieces, overlapping_pairs
 from .colors import link_color
 from .errors import FormatError
 from .kinematics import forward_kinematics
-from .model import ArticulatedObject, Joint, JointType, Link
+from .model import ArticulatedObject, Inertial, Joint, JointType, Link
 from .naming import safe_names
+from .physics import JointDynamics, joint_dynamics
 from .placement import Placed
 from .transforms import quat_wxyz, rotation_to
 
@@ -53,14 +60,10 @@ class UsdOptions:
 
     Attributes:
         ground: add a static ground plane at z = 0.
-        angular_damping: joint drive damping, N m s / rad (written per degree).
-        linear_damping: joint drive damping, N s / m.
         gravity: m/s^2 along -Z.
     """
 
     ground: bool = True
-    angular_damping: float = 0.5
-    linear_damping: float = 5.0
     gravity: float = 9.81
 
 
@@ -96,7 +99,7 @@ def _author_mesh(stage: Usd.Stage, path: Sdf.Path, mesh) -> UsdGeom.Mesh:
 
 
 def _author_link(
-    stage: Usd.Stage, path: Sdf.Path, link: Link, pose: np.ndarray, index: int
+    stage: Usd.Stage, path: Sdf.Path, link: Link, inertial: Inertial, pose: np.ndarray, index: int
 ) -> None:
     xform = UsdGeom.Xform.Define(stage, path)
     _set_pose(xform, pose)
@@ -106,7 +109,6 @@ def _author_link(
         labels = UsdSemantics.LabelsAPI.Apply(prim, "class")
         labels.CreateLabelsAttr([link.label])
     UsdPhysics.RigidBodyAPI.Apply(prim)
-    inertial = link.mass_properties
     mass_api = UsdPhysics.MassAPI.Apply(prim)
     mass_api.CreateMassAttr(inertial.mass)
     mass_api.CreateCenterOfMassAttr(_vec3f(inertial.com))
@@ -133,7 +135,7 @@ def _author_joint(
     joint: Joint,
     body0: Sdf.Path,
     body1: Sdf.Path,
-    options: UsdOptions,
+    dynamics: JointDynamics | None,
 ) -> None:
     kind = joint.type
     if kind is JointType.FIXED:
@@ -164,20 +166,28 @@ def _author_joint(
         prim.CreateLowerLimitAttr(float(lo))
         prim.CreateUpperLimitAttr(float(hi))
     dof = "angular" if kind.angular else "linear"
-    damping = options.angular_damping * math.pi / 180.0 if kind.angular else options.linear_damping
+    per_unit = math.pi / 180.0 if kind.angular else 1.0  # gains per degree
     drive = UsdPhysics.DriveAPI.Apply(usd_prim, dof)
     drive.CreateTypeAttr(UsdPhysics.Tokens.force)
-    drive.CreateStiffnessAttr(0.0)
-    drive.CreateDampingAttr(float(damping))
+    drive.CreateStiffnessAttr(float(dynamics.stiffness * per_unit))
+    drive.CreateDampingAttr(float(dynamics.damping * per_unit))
     drive.CreateTargetPositionAttr(0.0)
     drive.CreateTargetVelocityAttr(0.0)
     # PhysicsJointStateAPI belongs to PhysxSchema, which usd-core lacks: apply it by name.
     usd_prim.AddAppliedSchema(f"PhysicsJointStateAPI:{dof}")
     usd_prim.CreateAttribute(f"state:{dof}:physics:position", Sdf.ValueTypeNames.Float).Set(0.0)
     usd_prim.CreateAttribute(f"state:{dof}:physics:velocity", Sdf.ValueTypeNames.Float).Set(0.0)
+    # friction (N m or N) and armature (kg m^2 or kg) are per joint, not per degree
+    for schema, attr, value in (
+        ("NewtonJointAPI", "newton:friction", dynamics.friction),
+        ("NewtonJointAPI", "newton:armature", dynamics.armature),
+        ("PhysxJointAPI", "physxJoint:armature", dynamics.armature),
+    ):
+        usd_prim.AddAppliedSchema(schema)
+        usd_prim.CreateAttribute(attr, Sdf.ValueTypeNames.Float).Set(float(value))
 
 
-def _author_object(stage: Usd.Stage, root: Sdf.Path, placed: Placed, options: UsdOptions) -> None:
+def _author_object(stage: Usd.Stage, root: Sdf.Path, placed: Placed, gravity: float) -> None:
     obj: ArticulatedObject = placed.object
     path = root.AppendChild(placed.id)
     xform = UsdGeom.Xform.Define(stage, path)
@@ -197,7 +207,8 @@ def _author_object(stage: Usd.Stage, root: Sdf.Path, placed: Placed, options: Us
     link_names = safe_names([link.name for link in obj.links], reserved=_RESERVED)
     rest = forward_kinematics(obj)
     for index, link in enumerate(obj.links):
-        _author_link(stage, path.AppendChild(link_names[link.name]), link, rest[link.name], index)
+        link_path = path.AppendChild(link_names[link.name])
+        _author_link(stage, link_path, link, obj.inertials[link.name], rest[link.name], index)
 
     # jointed pairs are filtered by simulators already; overlapping others explicitly
     for a, b in overlapping_pairs(obj):
@@ -209,6 +220,8 @@ def _author_object(stage: Usd.Stage, root: Sdf.Path, placed: Placed, options: Us
     joints_path = path.AppendChild("joints")
     UsdGeom.Scope.Define(stage, joints_path)
     joint_names = safe_names([joint.name for joint in obj.joints], reserved={"root"})
+    down = placed.transform[:3, :3].T @ np.array([0.0, 0.0, -gravity])  # in the object frame
+    dynamics = joint_dynamics(obj, gravity=down)
     for joint in obj.ordered_joints:
         _author_joint(
             stage,
@@ -216,7 +229,7 @@ def _author_object(stage: Usd.Stage, root: Sdf.Path, placed: Placed, options: Us
             joint,
             path.AppendChild(link_names[joint.parent]),
             path.AppendChild(link_names[joint.child]),
-            options,
+            dynamics.get(joint.name),
         )
     if placed.fixed_base:
         fixed = UsdPhysics.FixedJoint.Define(stage, joints_path.AppendChild("root"))
@@ -254,7 +267,7 @@ def build_stage(placed: Sequence[Placed], options: UsdOptions | None = None) -> 
     objects = Sdf.Path("/World/Objects")
     UsdGeom.Scope.Define(stage, objects)
     for p in placed:
-        _author_object(stage, objects, p, options)
+        _author_object(stage, objects, p, options.gravity)
     return stage
 
 

@@ -147,7 +147,8 @@ def test_negative_mass():
 
 
 def test_mass_of_a_watertight_box():
-    link = Link("a", trimesh.creation.box(extents=(1.0, 2.0, 0.5)), density=100.0)
+    box = trimesh.creation.box(extents=(1.0, 2.0, 0.5))
+    link = Link("a", box, density=100.0, wall_thickness=None)  # solid
     props = link.mass_properties
     assert props.mass == pytest.approx(100.0)
     assert np.allclose(props.inertia, np.diag([100 / 12 * 4.25, 100 / 12 * 1.25, 100 / 12 * 5]))
@@ -157,7 +158,8 @@ def test_open_mesh_uses_its_convex_hull():
     box = trimesh.creation.box(extents=(1.0, 1.0, 1.0))
     open_box = trimesh.Trimesh(box.vertices, box.faces[2:])  # one side missing
     assert not open_box.is_watertight
-    assert Link("a", open_box, density=10.0).mass_properties.mass == pytest.approx(10.0)
+    solid = Link("a", open_box, density=10.0, wall_thickness=None)
+    assert solid.mass_properties.mass == pytest.approx(10.0)
 
 
 def test_flat_mesh_gets_a_thin_slab_mass():

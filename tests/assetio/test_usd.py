@@ -127,7 +127,9 @@ def test_object_placed_by_translate_and_orient_only(stage_path, scene_objects):
     )
 
 
-def test_links_carry_mass_collision_and_drives(stage_path):
+def test_links_carry_mass_collision_and_drives(stage_path, scene_objects):
+    from assetio.physics import joint_dynamics
+
     stage = Usd.Stage.Open(str(stage_path))
     body = stage.GetPrimAtPath("/World/Objects/big_cabinet/body")
     small = stage.GetPrimAtPath("/World/Objects/cabinet/body")
@@ -138,16 +140,27 @@ def test_links_carry_mass_collision_and_drives(stage_path):
     assert col.HasAPI(UsdPhysics.CollisionAPI) and col.HasAPI(UsdPhysics.MeshCollisionAPI)
     assert UsdGeom.Imageable(col).GetPurposeAttr().Get() == UsdGeom.Tokens.guide
     assert UsdPhysics.MeshCollisionAPI(col).GetApproximationAttr().Get() == "convexHull"
+    # drives, friction and armature from assetio.physics; angular gains per degree
+    laptop = joint_dynamics(scene_objects[1].object)["lid_hinge"]
+    lid = stage.GetPrimAtPath("/World/Objects/laptop/joints/lid_hinge")
+    drive = UsdPhysics.DriveAPI(lid, "angular")
+    per_degree = math.pi / 180.0
+    assert math.isclose(drive.GetStiffnessAttr().Get(), laptop.stiffness * per_degree, rel_tol=1e-6)
+    assert math.isclose(drive.GetDampingAttr().Get(), laptop.damping * per_degree, rel_tol=1e-6)
+    assert drive.GetTargetPositionAttr().Get() == 0.0
+    assert math.isclose(lid.GetAttribute("newton:friction").Get(), laptop.friction, rel_tol=1e-6)
+    assert math.isclose(lid.GetAttribute("newton:armature").Get(), laptop.armature, rel_tol=1e-6)
+    assert laptop.friction > 0.0  # a horizontal hinge: its lid's weight held
     hinge = stage.GetPrimAtPath("/World/Objects/cabinet/joints/door_left_hinge")
-    drive = UsdPhysics.DriveAPI(hinge, "angular")
-    assert drive and drive.GetStiffnessAttr().Get() == 0.0 and drive.GetDampingAttr().Get() > 0.0
     # PhysxSchema's JointStateAPI is not registered in usd-core: read the authored list
     assert (
         "PhysicsJointStateAPI:angular" in hinge.GetMetadata("apiSchemas").GetAddedOrExplicitItems()
     )
     assert hinge.GetAttribute("state:angular:physics:position").Get() == 0.0
+    drawer = joint_dynamics(scene_objects[0].object)["drawer_0_slide"]
     slide = stage.GetPrimAtPath("/World/Objects/cabinet/joints/drawer_0_slide")
-    assert UsdPhysics.DriveAPI(slide, "linear").GetStiffnessAttr().Get() == 0.0
+    stiffness = UsdPhysics.DriveAPI(slide, "linear").GetStiffnessAttr().Get()
+    assert math.isclose(stiffness, drawer.stiffness, rel_tol=1e-6)  # N/m, not per degree
 
 
 def test_write_is_atomic(tmp_path, monkeypatch):
