@@ -12,6 +12,9 @@
   and one part per separate piece of a row of buttons;
 - :mod:`.assemble`: each face labelled by its nearest point, and the links and
   joints in the input frame;
+- :mod:`objectrec.proposals`: knobs and buttons the surface shows by itself,
+  merged in: one the network sees raises its confidence, one it misses is
+  added if it can move (``proposals``);
 - :mod:`objectrec.refine`: every movable joint snapped, re-pivoted and swept
   against the geometry (``refine``).
 
@@ -31,6 +34,7 @@ import torch
 import trimesh
 
 from assetio import ArticulatedObject
+from objectrec.proposals import propose
 from objectrec.protocol import CLEANING_KEY
 from objectrec.refine import REFINE_STEPS, RefineConfig, refine, refine_steps
 from objectrec.registry import UnknownOption
@@ -119,6 +123,8 @@ class MonoArtReconstructor:
             mesh, frame, pred, kept, parent, face_labels, points, point_labels,
             net.part_classes, net.joint_types, category,
         )  # fmt: skip
+        if cfg.proposals:
+            obj = propose(obj, mesh)
         if steps := refine_steps(cfg.refine):
             obj = refine(obj, RefineConfig(**{step: step in steps for step in REFINE_STEPS}))
         return dataclasses.replace(obj, metadata={**obj.metadata, CLEANING_KEY: cleaning.as_dict()})

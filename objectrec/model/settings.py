@@ -63,6 +63,10 @@ class ReconstructorConfig:
     (:func:`predict`, two objects through the network instead of one). None:
     as recorded with the checkpoint (``config.json``'s ``reconstructor.mirror``),
     else off."""
+    proposals: bool = False
+    """Merge the geometric part proposals (:mod:`objectrec.proposals`: knobs
+    and buttons standing off a face) into the network's parts before
+    refinement (``-O proposals=0``: the network's parts alone)."""
     refine: str = "snap,pivot,sweep"
     """The steps of :func:`objectrec.refine.refine` taken on the result, comma
     separated (any of ``snap``, ``pivot``, ``sweep``; ``""`` or ``none``: the
