@@ -400,15 +400,14 @@ def _cases(results: Sequence[ObjectResult], outcome: str, limit: int) -> list[_C
 
 
 def _caption(r: ObjectResult, part) -> tuple[str, str]:
-    head = f"{r.category or '-'} / {r.name}"
     if isinstance(part, PredictedPart):
-        return head, f"{part.name} ({part.type}) on {part.lies_on}, {100 * part.share:.1f} %"
-    text = f"{part.label or '-'} {part.type} -> {part.pred_type}, {100 * part.share:.1f} %"
+        return f"{r.name}: {part.name}", f"{part.type} on {part.lies_on}, {100 * part.share:.1f} %"
+    text = f"{part.type} -> {part.pred_type}, {100 * part.share:.1f} %"
     if part.axis_err is not None and part.pred_type != MISSED:
         text += f", axis {part.axis_err:.2f}"
     if part.pivot_err is not None and part.pred_type != MISSED:
         text += f", pivot {part.pivot_err:.2f}"
-    return f"{head}: {part.name}", text
+    return f"{r.name}: {part.name} ({part.label or '-'})", text
 
 
 def _colors(case: _Case) -> tuple[dict, dict]:
@@ -456,7 +455,7 @@ def write_atlas(
     title: str = "",
     held_out: Mapping[str, Sequence[str]] | None = None,
     per_sheet: int = 6,
-    size: int = 160,
+    size: int = 200,
 ) -> dict:
     """Write ``atlas.json``, ``atlas.md`` and ``atlas/<class>.png`` under ``out``; the summary.
 

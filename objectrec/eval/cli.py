@@ -188,9 +188,8 @@ def main(argv: list[str]) -> int:
                 yaw=yaw,
                 points=args.obs_points,
                 seed=args.seed,
-            ).head(args.limit)
-            if args.held_out:
-                dataset = _held_out_only(dataset)
+            )
+            dataset = (_held_out_only(dataset) if args.held_out else dataset).head(args.limit)
         except DatasetError as e:
             sys.stderr.write(f"objectrec eval: {e}\n")
             return 2
