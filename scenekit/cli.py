@@ -9,15 +9,15 @@
     scenekit render out/ --states 6              # out/previews/<id>.png
     scenekit view out/ --port 8080               # a web page with a slider per joint
     scenekit schema                              # the JSON Schema of scene.json
-    scenekit import sam3d DIR -o scene.json      # from SAM 3D Objects' outputs
-    scenekit import midi output.glb -o scene.json
+    scenekit import sam3d DIR -o scene.json      # from SAM 3D Objects' outputs (save_sam3d)
+    scenekit import midi output.glb -o scene.json --room-height 2.7 --labels fridge,table
     scenekit export-example cabinet -o out/      # a shipped object as USD + URDF + MJCF
 
 Exit codes:
 
     0  done (build: every object as asked; validate: every object passes)
     1  unexpected error (a bug: please report it with the traceback from -v)
-    2  bad command line
+    2  bad command line (or, for view, its [view] extra is not installed)
     3  bad input: the scene (or an importer's folder) is invalid, or -o would lose files
        that are not scenekit's (an existing folder that is not a build: --force); nothing
        was written
@@ -305,6 +305,12 @@ def _cmd_view(args) -> int:
         )
     try:
         viewer = SceneViewer(args.out, host=args.host, port=args.port)
+    except ModuleNotFoundError as e:
+        print(
+            f"scenekit view: needs {e.name}, which is not installed: pip install 'scenekit[view]'",
+            file=sys.stderr,
+        )
+        return EXIT_USAGE
     except OSError as e:
         print(f"scenekit view: {e}", file=sys.stderr)
         return EXIT_USAGE
@@ -333,18 +339,55 @@ def _cmd_schema(args) -> int:
 # -- import ---------------------------------------------------------------------------------------
 
 
+_SAM3D_ONLY = ("posed", "up")
+_MIDI_ONLY = ("scale", "room_height", "reference", "labels")
+
+
+def _numbers(text: str, n: int, flag: str) -> list[float]:
+    try:
+        values = [float(v) for v in text.split(",")]
+    except ValueError:
+        values = []
+    if len(values) != n:
+        raise ValueError(f"{flag}: expected {n} comma-separated numbers, got {text!r}")
+    return values
+
+
 def _cmd_import(args) -> int:
     from assetio.errors import SceneError
     from assetio.importers import import_midi, import_sam3d
 
+    other = _MIDI_ONLY if args.source == "sam3d" else _SAM3D_ONLY
+    wrong = [k for k in other if getattr(args, k) not in (None, False)]
     try:
+        if wrong:
+            flag = "--" + wrong[0].replace("_", "-")
+            raise ValueError(f"{flag} is not an option of the {args.source} importer")
         if args.source == "sam3d":
-            path = import_sam3d(args.input, args.out)
+            up = _numbers(args.up, 3, "--up") if args.up else None
+            path = import_sam3d(args.input, args.out, posed=args.posed, up=up)
         else:
-            path = import_midi(args.input, args.out)
-    except SceneError as e:
+            reference = None
+            if args.reference:
+                key, sep, size = args.reference.partition("=")
+                if not sep:
+                    raise ValueError(f"--reference: expected OBJECT=METRES, got {args.reference!r}")
+                reference = (key, _numbers(size, 1, "--reference")[0])
+            labels = [v.strip() for v in args.labels.split(",")] if args.labels else None
+            path = import_midi(
+                args.input,
+                args.out,
+                scale=args.scale,
+                room_height=args.room_height,
+                reference=reference,
+                labels=labels,
+            )
+    except SceneError as e:  # a ValueError too: first
         print(f"scenekit import {args.source}: {e}", file=sys.stderr)
         return EXIT_INPUT
+    except ValueError as e:
+        print(f"scenekit import {args.source}: {e}", file=sys.stderr)
+        return EXIT_USAGE
     print(path)
     return EXIT_OK
 
@@ -464,6 +507,29 @@ def _parser() -> argparse.ArgumentParser:
     im.add_argument("source", choices=("sam3d", "midi"))
     im.add_argument("input", type=Path, help="sam3d: its output folder; midi: its GLB")
     im.add_argument("-o", "--out", type=Path, required=True, help="the scene.json to write")
+    im.add_argument(
+        "--posed", action="store_true", help="sam3d: the GLBs are already in the camera frame"
+    )
+    im.add_argument(
+        "--up",
+        metavar="X,Y,Z",
+        help="sam3d: the world's up in the camera frame (+X left, +Y up, +Z forward); "
+        "default: the floor of pointmap.npz, else a level camera",
+    )
+    metric = im.add_mutually_exclusive_group()
+    metric.add_argument("--scale", type=float, help="midi: metres per unit of the GLB")
+    metric.add_argument(
+        "--room-height",
+        type=float,
+        metavar="METRES",
+        help="midi: the scene, floor to top, is this tall",
+    )
+    metric.add_argument(
+        "--reference", metavar="OBJECT=METRES", help="midi: this object (id or index) is this tall"
+    )
+    im.add_argument(
+        "--labels", metavar="A,B,...", help="midi: each mesh's category, in the GLB's order"
+    )
     im.set_defaults(run=_cmd_import)
 
     ex = sub.add_parser("export-example", help="export a shipped example object")
