@@ -16,7 +16,7 @@ from __future__ import annotations
 import os
 from collections.abc import Callable, Sequence
 from concurrent.futures import Executor, as_completed
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 from objectrec.workers import process_pool
@@ -81,12 +81,13 @@ def build_scenes(
 
     Without ``executor``, a pool of ``workers`` local processes (default: the
     CPU count) is started for the call (spawned, so torch's threads are safe),
-    each with its share of the cores for torch.
+    each with its share of the cores for torch; each scene's objects are built
+    one by one in its worker (``options.workers`` is set to 1).
     ``on_done(result)`` is called as each scene finishes.
     """
     scenes = [str(s) for s in scenes]
     targets = _outs(scenes, out_dir, outs)
-    options = options or BuildOptions()
+    options = replace(options or BuildOptions(), workers=1)  # the scenes are what runs at once
     own = executor is None
     if own:
         workers = max(1, min(workers or os.cpu_count() or 1, len(scenes)))

@@ -79,6 +79,7 @@ def _options(args):
         device=args.device,
         reconstructor_options=parse_options(args.option),
         previews=args.previews,
+        workers=args.workers,
     )
 
 
@@ -452,7 +453,12 @@ def _parser() -> argparse.ArgumentParser:
     b.add_argument("scenes", nargs="+", help="scene.json file(s)")
     b.add_argument("-o", "--out", required=True, help="output folder (one per scene for many)")
     b.add_argument("--force", action="store_true", help=FORCE_HELP)
-    b.add_argument("--workers", type=int, default=None, help="processes for many scenes")
+    b.add_argument(
+        "--workers",
+        type=int,
+        default=None,
+        help="processes: the objects of one scene, or the scenes of many (default: every core)",
+    )
     b.add_argument("--cluster", help="a Dask scheduler address, e.g. tcp://10.0.0.5:8786")
     b.add_argument(
         "--device", choices=("cpu", "cuda"), default="cpu", help="where the network runs"

@@ -4,7 +4,7 @@
 
     scene = load_scene(path)                          # checked before any work
     meshes = load every object's mesh                 # bad input stops here
-    for each object:
+    for each object, on every core (BuildOptions.workers; scenekit.parallel):
         reconstruct (or keep rigid) → collision shapes → place at its pose
     export scene.usda, objects/<id>/..., report.json  # into a staging folder
     publish it to ``out``                             # whole or not at all
@@ -66,7 +66,7 @@ log = logging.getLogger(__name__)
 
 FORMATS = ("usd", "urdf", "mjcf")
 
-BUILD_COLLISION = CollisionConfig(time_budget=10.0, mcts_iterations=20, resolution=500)
+BUILD_COLLISION = CollisionConfig(mcts_iterations=20, resolution=500)
 """A build's collision shapes: CoACD per part, sized for a scene's worth of objects."""
 
 #: ``progress(object_id, stage)`` is called as each object enters a stage.
@@ -92,6 +92,13 @@ class BuildOptions:
             ``{"confidence": 0.4}`` (``scenekit build -O confidence=0.4``).
         previews: render ``previews/<id>.png`` (each object at six states; see
             :mod:`scenekit.render`) and link them in the report. Needs ``urdf``.
+        workers: processes that build the scene's objects at once (reconstruct
+            and collision shapes), this one among them, each making its
+            reconstructor once (:mod:`scenekit.parallel`); None: one per core
+            (``os.cpu_count()``), 1: all in this process. Every object's network
+            runs on one torch thread whatever the count, so the files are the
+            same byte for byte for any ``workers`` (torch's intra-op threads
+            change its results' last bits and gain little on its small layers).
     """
 
     formats: tuple[str, ...] = FORMATS
@@ -100,8 +107,13 @@ class BuildOptions:
     device: str = "cpu"
     reconstructor_options: Mapping[str, Any] = field(default_factory=dict)
     previews: bool = False
+    workers: int | None = None
 
     def __post_init__(self) -> None:
+        if self.workers is not None and (
+            isinstance(self.workers, bool) or not isinstance(self.workers, int) or self.workers < 1
+        ):
+            raise ValueError(f"workers must be a whole number >= 1, got {self.workers!r}")
         unknown = sorted(set(self.formats) - set(FORMATS))
         if unknown or not self.formats:
             raise ValueError(f"formats: {unknown or 'none'} (choose from {', '.join(FORMATS)})")
@@ -181,10 +193,7 @@ def build_scene(
     )
     meshes = {obj.id: load_object_mesh(scene, k) for k, obj in enumerate(scene.objects)}
 
-    built = [
-        _build_object(obj, meshes[obj.id], scene.path(obj.mesh), reconstructor, options, progress)
-        for obj in scene.objects
-    ]
+    built = _build_objects(scene, meshes, reconstructor, options, progress)
     placed = [p for p, _ in built]
     reports = [r for _, r in built]
 
@@ -214,6 +223,90 @@ def _previews(folder: Path, placed: list[Placed], reports: list[ObjectReport]) -
         path = folder / "previews" / f"{p.id}.png"
         preview_sheet(p.object, p.id).save(path)
         report.preview = str(path.relative_to(folder))
+
+
+def _build_objects(
+    scene: Scene,
+    meshes: dict[str, trimesh.Trimesh],
+    reconstructor: Reconstructor,
+    options: BuildOptions,
+    progress: Progress,
+) -> list[tuple[Placed, ObjectReport]]:
+    """Every object of ``scene`` built, in order, on ``options.workers`` processes,
+    each given a copy of ``reconstructor`` (pickled) once. What an object's build
+    warns about is logged here, as it comes back."""
+    from .parallel import run_all
+
+    items = [(obj, meshes[obj.id], scene.path(obj.mesh), options) for obj in scene.objects]
+    workers = min(options.workers or os.cpu_count() or 1, len(items))
+    if workers > 1 and not _picklable(reconstructor):
+        log.warning(
+            "reconstructor %r cannot be sent to worker processes: objects built one by one",
+            reconstructor.name,
+        )
+        workers = 1
+
+    here: set[str] = set()
+
+    def local(item: tuple) -> tuple[Placed, ObjectReport]:
+        here.add(item[0].id)
+        return _build_object(*item[:3], reconstructor, item[3], progress)
+
+    def done(_k: int, result: tuple[Placed, ObjectReport]) -> None:
+        placed, report = result
+        if placed.id not in here:  # built by a worker: its stages reported as it comes back
+            for stage in ("reconstruct", "collision", "place"):
+                progress(placed.id, stage)
+        if report.status == "failed":
+            log.warning("%s: reconstruction failed (%s): exported as one rigid body",
+                        placed.id, report.error)  # fmt: skip
+        for warning in report.warnings:
+            log.warning("%s: %s", placed.id, warning)
+
+    with _one_thread():
+        return run_all(items, local, _build_remote, workers, _start_worker, (reconstructor,), done)
+
+
+_WORKER: dict[str, Reconstructor] = {}
+"""A build worker's reconstructor (:func:`_start_worker`)."""
+
+
+def _start_worker(reconstructor: Reconstructor) -> None:
+    from objectrec.workers import share_cores
+
+    _WORKER["reconstructor"] = reconstructor
+    share_cores(1)
+
+
+def _build_remote(item: tuple) -> tuple[Placed, ObjectReport]:
+    return _build_object(*item[:3], _WORKER["reconstructor"], item[3], lambda _id, _stage: None)
+
+
+def _picklable(value: Any) -> bool:
+    import pickle
+
+    try:
+        pickle.dumps(value)
+    except Exception:  # any reason not to pickle: a lambda, a local class, an open handle
+        return False
+    return True
+
+
+@contextmanager
+def _one_thread() -> Iterator[None]:
+    """torch on one thread while objects are built here (see ``BuildOptions.workers``)."""
+    import sys
+
+    torch = sys.modules.get("torch")  # not imported: nothing of ours runs on it
+    if torch is None:
+        yield
+        return
+    before = torch.get_num_threads()
+    torch.set_num_threads(1)
+    try:
+        yield
+    finally:
+        torch.set_num_threads(before)
 
 
 def _rigid(obj: SceneObject, mesh: trimesh.Trimesh) -> ArticulatedObject:
@@ -273,14 +366,10 @@ def _reconstruct(
     try:
         result = reconstructor.reconstruct(mesh, category=obj.category)
     except Exception as e:  # any reconstructor failure leaves the object rigid, reported
-        log.warning("%s: reconstruction failed (%s): exported as one rigid body", obj.id, e)
         return _rigid(obj, mesh), {"status": "failed", "error": f"{type(e).__name__}: {e}"}
     result = replace(result, name=obj.id, category=result.category or obj.category)
     if result.movable_joints:
-        warnings = _refinement_warnings(result)
-        for warning in warnings:
-            log.warning("%s: %s", obj.id, warning)
-        return result, {"status": "articulated", "warnings": warnings}
+        return result, {"status": "articulated", "warnings": _refinement_warnings(result)}
     warnings = ["no confident movable part found: exported as rigid"] if obj.articulated else []
     return result, {"status": "rigid", "warnings": warnings}
 

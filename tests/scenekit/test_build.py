@@ -310,3 +310,79 @@ def test_cli_build_shows_the_refinement_warning(scene_path, tmp_path, monkeypatc
         assert main(args) == EXIT_OK  # a warning, not a failure
     logged = [r.getMessage() for r in caplog.records if r.name == "scenekit.pipeline"]
     assert any(m.startswith("cab: joint drawer_0_slide: not physically possible") for m in logged)
+
+
+def _files(out):
+    """Every file of a build by content; report.json without what differs run to run."""
+    files = {str(p.relative_to(out)): p.read_bytes() for p in out.rglob("*") if p.is_file()}
+    report = json.loads(files.pop("report.json"))
+    for obj in report["objects"]:
+        assert set(obj.pop("timings")) == {"reconstruct", "collision", "export"}
+    del report["out"], report["seconds"]
+    return files, report
+
+
+def test_a_parallel_build_writes_the_same_files_as_a_serial_one(scene_path, tmp_path):
+    from scenekit.reconstructors import get_reconstructor
+
+    network = get_reconstructor("auto")  # the network when installed: its threads matter
+    stages = {1: [], 2: []}
+    for workers in (1, 2):
+        build_scene(
+            scene_path, tmp_path / f"out{workers}", reconstructor=network,
+            options=replace(FAST, workers=workers),
+            progress=lambda oid, stage, w=workers: stages[w].append((oid, stage)),
+        )  # fmt: skip
+    serial, parallel = _files(tmp_path / "out1"), _files(tmp_path / "out2")
+    assert sorted(serial[0]) == sorted(parallel[0])
+    for name, data in serial[0].items():
+        assert parallel[0][name] == data, name
+    assert serial[1] == parallel[1]
+    every = {(o, s) for o in ("cab", "lap", "door") for s in STAGES}
+    assert sorted(stages[1]) == sorted(stages[2]) == sorted(every)
+
+
+STAGES = ("reconstruct", "collision", "place", "export")
+
+
+@dataclass
+class UnpicklableReconstructor:
+    """Holds a lambda: cannot be sent to a worker process."""
+
+    name: str = "unpicklable"
+    inner: object = lambda: LookupReconstructor()
+
+    def reconstruct(self, mesh, *, category=None):
+        return self.inner().reconstruct(mesh, category=category)
+
+
+def test_a_reconstructor_that_cannot_be_sent_builds_here(scene_path, tmp_path, caplog):
+    with caplog.at_level(logging.WARNING, logger="scenekit.pipeline"):
+        report = build_scene(
+            scene_path, tmp_path / "out", reconstructor=UnpicklableReconstructor(),
+            options=replace(FAST, workers=2),
+        )  # fmt: skip
+    assert [o.status for o in report.objects] == ["articulated", "articulated", "rigid"]
+    assert any("'unpicklable' cannot be sent to worker processes" in r.getMessage()
+               for r in caplog.records)  # fmt: skip
+
+
+def test_a_failure_in_a_worker_is_reported_as_in_a_serial_build(scene_path, tmp_path, caplog):
+    with caplog.at_level(logging.WARNING, logger="scenekit.pipeline"):
+        report = build_scene(
+            scene_path, tmp_path / "out", reconstructor=FailingReconstructor(),
+            options=replace(FAST, workers=2),
+        )  # fmt: skip
+    assert [o.status for o in report.objects] == ["failed", "failed", "rigid"]
+    logged = sorted(r.getMessage() for r in caplog.records if r.levelno == logging.WARNING)
+    assert logged == [
+        f"{oid}: reconstruction failed (ReconstructionError: the mesh is too thin to read): "
+        "exported as one rigid body"
+        for oid in ("cab", "lap")
+    ]
+
+
+@pytest.mark.parametrize("workers", [0, -2, 1.5, True])
+def test_workers_must_be_a_whole_number(workers):
+    with pytest.raises(ValueError, match=f"workers must be a whole number >= 1, got {workers!r}"):
+        BuildOptions(workers=workers)
