@@ -10,8 +10,8 @@ Each link is a ``<body>`` at its joint origin (the child frame at q = 0) with
 an explicit ``<inertial>`` (the object's
 :attr:`~assetio.model.ArticulatedObject.inertials`); revolute and continuous
 joints become ``hinge``, prismatic ``slide``, with ``range`` for limited ones,
-and ``damping``, ``frictionloss`` and ``armature`` from
-:func:`assetio.physics.joint_dynamics`; each has a ``<position>`` actuator
+and ``damping``, ``frictionloss``, ``armature`` and ``solimpfriction`` from
+:mod:`assetio.physics`; each has a ``<position>`` actuator
 ``drive_<joint>`` of the drive's stiffness (``ctrl`` is its target, 0 the rest
 state; its damping is the joint's). Fixed joints have no joint element. A
 fixed-base object's root body hangs from the world at the placement; a free
@@ -32,7 +32,7 @@ from .colors import link_color
 from .meshio import save_obj
 from .model import ArticulatedObject, JointType, Link
 from .naming import safe_names
-from .physics import GRAVITY, JointDynamics, joint_dynamics
+from .physics import GRAVITY, MUJOCO_FRICTION_SOLIMP, JointDynamics, joint_dynamics
 from .placement import Placed
 from .transforms import quat_wxyz
 
@@ -130,6 +130,7 @@ def _add_body(
             "damping": repr(dyn.damping),
             "frictionloss": repr(dyn.friction),
             "armature": repr(dyn.armature),
+            "solimpfriction": _vec(MUJOCO_FRICTION_SOLIMP),
         }
         if joint.limits is not None:
             attrs["range"] = _vec(joint.limits)

@@ -18,6 +18,10 @@ MJCF and URDF writers:
   at most ``2 pi MAX_FREQUENCY_HZ``. A critically damped joint covers 95 % of
   a step in ``4.74 / omega`` (0.38 s at 2 Hz).
 
+In MuJoCo (and Newton's MuJoCo solver) joint friction is a soft constraint
+that lets a loaded joint creep; ``MUJOCO_FRICTION_SOLIMP`` makes it near hard
+(the laptop lid of the kitchen example creeps 0.02 deg in 2 s instead of 2.6).
+
 Units: SI, per radian for angular joints (the USD writer converts to degrees).
 """
 
@@ -38,6 +42,7 @@ __all__ = [
     "FRICTION_MARGIN",
     "GRAVITY",
     "MAX_FREQUENCY_HZ",
+    "MUJOCO_FRICTION_SOLIMP",
     "JointDynamics",
     "joint_dynamics",
 ]
@@ -59,6 +64,11 @@ ARMATURE_FRACTION = 0.1
 
 GRAVITY = 9.81
 """m/s^2."""
+
+MUJOCO_FRICTION_SOLIMP = (0.999, 0.9999, 0.001, 0.5, 2.0)
+"""MuJoCo ``solimpfriction`` of every joint (d0, dmax, width, midpoint, power):
+impedance near 1, so friction holds a joint instead of letting it creep
+(MuJoCo's default is 0.9 0.95 0.001 0.5 2)."""
 
 _RANGE_SAMPLES = 181
 
@@ -107,9 +117,9 @@ def joint_dynamics(
         frame = poses[joint.parent] @ joint.origin
         pivot, axis = frame[:3, 3], frame[:3, :3] @ joint.axis
         links = obj.subtree(joint.child)
-        mass, com, inertia = _subtree(obj, poses, links, pivot, axis)
-        inertia = max(inertia, _MIN_INERTIA)
+        mass, com, moment = _subtree(obj, poses, links, pivot, axis)
         angular = joint.type.angular
+        inertia = max(moment if angular else mass, _MIN_INERTIA)
         load = _gravity_load(joint, axis, com - pivot, mass * g)
         armature = ARMATURE_FRACTION * inertia
         total = inertia + armature

@@ -75,7 +75,9 @@ def load_newton(usd_path: str | os.PathLike) -> NewtonStage:
     """Parse a stage with ``newton.ModelBuilder.add_usd`` (Z up, as our stages are).
 
     The Newton and PhysX schema resolvers are passed so that authored
-    ``PhysicsJointStateAPI`` positions become the builder's initial ``joint_q``.
+    ``PhysicsJointStateAPI`` positions become the builder's initial ``joint_q``
+    and ``newton:friction`` / ``newton:armature`` the joints'; the MuJoCo
+    solver's attributes are registered so that ``mjc:solimpfriction`` is read.
     """
     os.environ.setdefault("WARP_CACHE_PATH", str(Path.home() / ".cache" / "scenekit-warp"))
     warp = _require("warp")
@@ -83,6 +85,8 @@ def load_newton(usd_path: str | os.PathLike) -> NewtonStage:
     warp.config.log_level = warp.LOG_WARNING
     newton = _require("newton")
     builder = newton.ModelBuilder()
+    # the solver's own attributes (mjc:solimpfriction, ...) are read only once registered
+    newton.solvers.SolverMuJoCo.register_custom_attributes(builder)
     result = builder.add_usd(
         str(usd_path),
         schema_resolvers=[newton.usd.SchemaResolverNewton(), newton.usd.SchemaResolverPhysx()],

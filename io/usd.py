@@ -22,7 +22,8 @@ Masses are the object's :attr:`~assetio.model.ArticulatedObject.inertials`;
 every movable joint's drive (stiffness, damping, target 0: it holds the rest
 state), friction and armature follow :func:`assetio.physics.joint_dynamics`,
 friction and armature as ``newton:friction`` / ``newton:armature``
-(NewtonJointAPI, what Newton's importer reads) and ``physxJoint:armature``.
+(NewtonJointAPI, what Newton's importer reads) and ``physxJoint:armature``,
+and ``mjc:solimpfriction`` (MjcJointAPI).
 Names that are not valid prim names are made so, and the original name is
 kept in ``scenekit:name``.
 """
@@ -45,7 +46,7 @@ from .errors import FormatError
 from .kinematics import forward_kinematics
 from .model import ArticulatedObject, Inertial, Joint, JointType, Link
 from .naming import safe_names
-from .physics import JointDynamics, joint_dynamics
+from .physics import MUJOCO_FRICTION_SOLIMP, JointDynamics, joint_dynamics
 from .placement import Placed
 from .transforms import quat_wxyz, rotation_to
 
@@ -185,6 +186,11 @@ def _author_joint(
     ):
         usd_prim.AddAppliedSchema(schema)
         usd_prim.CreateAttribute(attr, Sdf.ValueTypeNames.Float).Set(float(value))
+    # friction as a near-hard constraint in MuJoCo-based solvers (Newton's included)
+    usd_prim.AddAppliedSchema("MjcJointAPI")
+    solimp = usd_prim.CreateAttribute("mjc:solimpfriction", Sdf.ValueTypeNames.DoubleArray)
+    solimp.SetVariability(Sdf.VariabilityUniform)
+    solimp.Set(Vt.DoubleArray(MUJOCO_FRICTION_SOLIMP))
 
 
 def _author_object(stage: Usd.Stage, root: Sdf.Path, placed: Placed, gravity: float) -> None:
