@@ -66,8 +66,8 @@ log = logging.getLogger(__name__)
 
 FORMATS = ("usd", "urdf", "mjcf")
 
-BUILD_COLLISION = CollisionConfig(mcts_iterations=20, resolution=500)
-"""A build's collision shapes: CoACD per part, sized for a scene's worth of objects."""
+BUILD_COLLISION = CollisionConfig()
+"""A build's collision shapes: V-HACD per part (docs/collision.md), bounded by sizes, not time."""
 
 #: ``progress(object_id, stage)`` is called as each object enters a stage.
 Progress = Callable[[str, str], None]
@@ -80,7 +80,7 @@ class BuildOptions:
     Attributes:
         formats: any of ``"usd"`` (the scene stage), ``"urdf"``, ``"mjcf"``.
         collision: how collision shapes are made: :data:`BUILD_COLLISION`
-            (a CoACD decomposition of each part), or
+            (a convex decomposition of each part), or
             ``CollisionConfig(method="hull")`` (one convex hull per part).
         reconstructor: a registered name (``objectrec eval --help`` lists
             them) or ``"auto"``: the shipped network when it is installed,

@@ -1,4 +1,5 @@
-"""Collision shapes: convex pieces that keep openings, a bounded CoACD, fallbacks, cache."""
+"""Collision shapes: convex pieces that keep openings, a bounded CoACD, fallbacks, cache,
+vertex limits, and pieces that do not depend on the machine's load."""
 
 from __future__ import annotations
 
@@ -7,9 +8,12 @@ import logging
 import numpy as np
 import pytest
 import trimesh
+from hypothesis import given
+from hypothesis import strategies as st
 
 from assetio import collision, examples
-from assetio.collision import CollisionConfig, decompose, with_collision
+from assetio.collision import CollisionConfig, CollisionError, decompose, with_collision
+from assetio.model import ArticulatedObject, Link
 from assetio.placement import scale_object
 
 pytest.importorskip("coacd")
@@ -25,18 +29,13 @@ def _u_shape() -> trimesh.Trimesh:
     return mesh
 
 
-UNHURRIED = 600.0
-"""A CoACD budget no loaded machine runs out of: tests that need CoACD's pieces
-must not get the hull fallback because the CPU was busy (the budget is wall-clock)."""
-
-
 def _inside_any(pieces, point) -> bool:
     return any(bool(p.contains([point])[0]) for p in pieces)
 
 
 def test_cabinet_pieces_are_convex_and_keep_the_opening():
     body = examples.cabinet().link("body").mesh
-    pieces = decompose(body, CollisionConfig(time_budget=UNHURRIED))
+    pieces = decompose(body, CollisionConfig())
     assert len(pieces) > 1
     assert all(p.is_convex for p in pieces)
     cavity = [0.0, 0.0, 0.75]
@@ -51,7 +50,7 @@ def test_cabinet_pieces_are_convex_and_keep_the_opening():
 
 def test_concave_surface_goes_through_coacd_and_keeps_the_notch():
     mesh = _u_shape()
-    pieces = decompose(mesh, CollisionConfig(max_pieces=8, time_budget=UNHURRIED))
+    pieces = decompose(mesh, CollisionConfig(max_pieces=8))
     assert len(pieces) >= 2
     assert all(p.is_convex for p in pieces)
     notch = mesh.bounds.mean(axis=0) + np.array([0.0, 0.0, 0.1])
@@ -66,13 +65,12 @@ def test_cache_returns_the_same_pieces():
     assert decompose(mesh, config) is not decompose(mesh, CollisionConfig(max_pieces=4, seed=4))
 
 
-def test_budget_exceeded_falls_back_to_the_hull(caplog):
-    mesh = _u_shape()
-    with caplog.at_level(logging.WARNING, logger="assetio.collision"):
-        pieces = decompose(mesh, CollisionConfig(time_budget=0.001))
-    assert len(pieces) == 1
-    assert np.isclose(pieces[0].volume, mesh.convex_hull.volume)
-    assert "budget" in caplog.text
+def test_a_hang_is_an_error_naming_the_link_never_a_hull():
+    """The safety timeout fails the build; it never swaps in a different (hull) result."""
+    obj = ArticulatedObject(name="bin", links=(Link("tub", mesh=_u_shape()),))
+    config = CollisionConfig(timeout=0.001, seed=21)  # keys no other test caches
+    with pytest.raises(CollisionError, match=r"^bin: link 'tub': coacd ran past its 0.001 s"):
+        with_collision(obj, config)
 
 
 @pytest.mark.parametrize(
@@ -96,10 +94,14 @@ def test_coacd_trouble_falls_back_to_the_hull(tmp_path, monkeypatch, caplog, bod
 
 def test_hull_method_and_bad_config():
     assert len(decompose(_u_shape(), CollisionConfig(method="hull"))) == 1
-    with pytest.raises(ValueError, match="method"):
-        CollisionConfig(method="vhacd")
-    with pytest.raises(ValueError, match="time_budget"):
-        CollisionConfig(time_budget=0)
+    with pytest.raises(ValueError, match="method must be one of coacd, vhacd"):
+        CollisionConfig(method="qhull")
+    with pytest.raises(ValueError, match="timeout must be > 0"):
+        CollisionConfig(timeout=0)
+    with pytest.raises(ValueError, match=r"max_piece_vertices must be in \[4, 255\], got 256"):
+        CollisionConfig(max_piece_vertices=256)
+    with pytest.raises(ValueError, match="mcts_iterations must be >= 1, got 0"):
+        CollisionConfig(mcts_iterations=0)
 
 
 def test_stored_pieces_scale_with_the_link():
@@ -130,3 +132,88 @@ def test_a_hull_keeps_at_most_255_vertices_and_stays_inside():
     assert np.array_equal(convex_hull(sphere).vertices, hull.vertices)  # deterministic
     box = trimesh.creation.box()
     assert len(convex_hull(box).vertices) == 8  # a small hull is kept as it is
+
+
+QUICK = dict(max_pieces=4, resolution=200, mcts_iterations=3, mcts_depth=2, seed=5)
+"""A small CoACD search: cheap enough to run twice in a test."""
+
+
+def _signature(pieces) -> list[bytes]:
+    return [np.asarray(p.vertices).tobytes() + np.asarray(p.faces).tobytes() for p in pieces]
+
+
+def _burn_both_cores():
+    """Two busy child processes: the full load of the 2-core machines we build on."""
+    import subprocess
+    import sys
+
+    code = "while True: pass"
+    return [subprocess.Popen([sys.executable, "-c", code]) for _ in range(2)]
+
+
+@pytest.mark.parametrize("method", ["coacd", "vhacd"])
+def test_pieces_do_not_depend_on_load_or_the_timeout(method):
+    mesh = _u_shape()
+    idle = decompose(mesh, CollisionConfig(method=method, **QUICK))
+    assert len(idle) >= 2
+    busy = _burn_both_cores()
+    try:  # a different timeout is a different cache key: decomposed again, under load
+        loaded = decompose(mesh, CollisionConfig(method=method, timeout=599.0, **QUICK))
+    finally:
+        for proc in busy:
+            proc.kill()
+            proc.wait()
+    assert loaded is not idle
+    assert _signature(loaded) == _signature(idle)
+
+
+def test_vhacd_and_components_methods():
+    mesh = _u_shape()
+    notch = mesh.bounds.mean(axis=0) + np.array([0.0, 0.0, 0.1])
+    pieces = decompose(mesh, CollisionConfig(method="vhacd", **QUICK))
+    assert 2 <= len(pieces) <= QUICK["max_pieces"]
+    assert all(p.is_convex and len(p.vertices) <= 64 for p in pieces)
+    assert not _inside_any(pieces, notch)
+    # one hull per connected component: the U's hull fills the notch, a far box is its own piece
+    box = trimesh.creation.box(extents=(0.1, 0.1, 0.1))
+    box.apply_translation((2.0, 0.0, 0.0))
+    pieces = decompose(trimesh.util.concatenate([mesh, box]), CollisionConfig(method="components"))
+    assert len(pieces) == 2
+    assert _inside_any(pieces, notch)
+
+
+def test_coacd_pieces_keep_to_the_vertex_limit():
+    sphere = trimesh.creation.icosphere(subdivisions=4)
+    bowl = trimesh.Trimesh(sphere.vertices, sphere.faces[sphere.triangles_center[:, 2] < 0.3])
+    pieces = decompose(bowl, CollisionConfig(max_piece_vertices=12, **QUICK))
+    assert all(len(p.vertices) <= 12 and p.is_convex for p in pieces)
+
+
+def test_an_object_keeps_to_its_vertex_budget():
+    balls = [trimesh.creation.icosphere(subdivisions=3, radius=r) for r in (0.1, 0.2)]
+    links = tuple(Link(f"b{k}", ball) for k, ball in enumerate(balls))
+    obj = ArticulatedObject(name="balls", links=links)
+    free = with_collision(obj, CollisionConfig(method="components"))
+    counts = [len(p.vertices) for link in free.links for p in link.collision]
+    budget = sum(counts) * 2 // 3
+    kept = with_collision(obj, CollisionConfig(method="components", object_vertices=budget))
+    for a, b in zip(free.links, kept.links, strict=True):
+        assert len(a.collision) == len(b.collision)
+        for big, small in zip(a.collision, b.collision, strict=True):
+            assert small.is_convex and len(small.vertices) <= len(big.vertices)
+            # simplified by choosing among the piece's own vertices: inside it
+            assert np.all(trimesh.proximity.signed_distance(big, small.vertices) > -1e-9)
+    assert sum(len(p.vertices) for link in kept.links for p in link.collision) <= budget
+
+
+@given(
+    counts=st.lists(st.integers(1, 300), min_size=1, max_size=30),
+    budget=st.integers(1, 3000),
+)
+def test_largest_cap_is_the_largest_that_fits(counts, budget):
+    counts = np.array(counts)
+    cap = collision._largest_cap(counts, budget)
+    if cap > 0:
+        assert np.minimum(counts, cap).sum() <= budget
+    if cap < counts.max():
+        assert np.minimum(counts, cap + 1).sum() > budget
