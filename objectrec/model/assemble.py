@@ -22,19 +22,23 @@ __all__ = ["assemble", "label_faces"]
 
 def label_faces(mesh: trimesh.Trimesh, points: np.ndarray, labels: np.ndarray) -> np.ndarray:
     """Each face takes the label of the sample point nearest its centroid."""
-    _, nearest = cKDTree(points).query(np.asarray(mesh.triangles_center), k=1)
+    centroids = np.asarray(mesh.vertices, dtype=np.float64)[np.asarray(mesh.faces)].mean(axis=1)
+    _, nearest = cKDTree(points).query(centroids, k=1)
     return labels[nearest]
 
 
 def _submesh(
     mesh: trimesh.Trimesh, faces: np.ndarray, origin: np.ndarray
 ) -> trimesh.Trimesh | None:
+    """The ``faces`` of ``mesh`` with the vertices they use, in the input's order."""
     if len(faces) == 0:
         return None
     f = np.asarray(mesh.faces)[faces]
-    used, inverse = np.unique(f.ravel(), return_inverse=True)
+    used = np.zeros(len(mesh.vertices), dtype=bool)
+    used[f.ravel()] = True
+    index = np.cumsum(used) - 1  # a mask and a running count: np.unique's result, unsorted
     vertices = np.asarray(mesh.vertices, dtype=np.float64)[used] - origin
-    return trimesh.Trimesh(vertices=vertices, faces=inverse.reshape(-1, 3), process=False)
+    return trimesh.Trimesh(vertices=vertices, faces=index[f], process=False)
 
 
 def assemble(

@@ -31,17 +31,37 @@ class Frame:
 def check_mesh(mesh: trimesh.Trimesh) -> None:
     """A :class:`ReconstructionError` unless ``mesh`` is a usable, non-degenerate triangle mesh."""
     meshio.check_mesh(mesh, "monoart: the mesh", ReconstructionError)
-    faces = np.asarray(mesh.faces)
-    extent = float(np.ptp(mesh.vertices[faces.ravel()], axis=0).max())
+    vertices, faces = _used(mesh), np.asarray(mesh.faces)
+    extent = float(np.ptp(vertices, axis=0).max())
     if extent <= 1e-12:
         raise ReconstructionError("monoart: the mesh is degenerate (all faces collapse to a point)")
-    if not float(mesh.area) > 1e-12 * extent**2:
+    if not _has_area(np.asarray(mesh.vertices, dtype=np.float64), faces, 1e-12 * extent**2):
         raise ReconstructionError("monoart: the mesh is degenerate (zero surface area)")
+
+
+def _used(mesh: trimesh.Trimesh) -> np.ndarray:
+    """(V', 3) the vertices some face uses (a mask: no sort of the face indices)."""
+    used = np.zeros(len(mesh.vertices), dtype=bool)
+    used[np.asarray(mesh.faces).ravel()] = True
+    return np.asarray(mesh.vertices, dtype=np.float64)[used]
+
+
+def _has_area(vertices: np.ndarray, faces: np.ndarray, area: float, chunk: int = 8192) -> bool:
+    """Whether the faces' total area exceeds ``area``, summed a chunk at a time until it does."""
+    total = 0.0
+    for start in range(0, len(faces), chunk):
+        t = vertices[faces[start : start + chunk]]
+        total += 0.5 * float(
+            np.linalg.norm(np.cross(t[:, 1] - t[:, 0], t[:, 2] - t[:, 0]), axis=1).sum()
+        )
+        if total > area:
+            return True
+    return False
 
 
 def canonical_frame(mesh: trimesh.Trimesh) -> Frame:
     """Bounding-box centre at the origin, longest side 1 (the training data's frame)."""
-    v = np.asarray(mesh.vertices, dtype=np.float64)[np.unique(np.asarray(mesh.faces))]
+    v = _used(mesh)
     lo, hi = v.min(0), v.max(0)
     return Frame(centre=(lo + hi) / 2, scale=float((hi - lo).max()))
 

@@ -72,16 +72,35 @@ def clean(mesh: trimesh.Trimesh, cells: int = 96) -> tuple[trimesh.Trimesh, Clea
     if zero:
         view.update_faces(keep)
         view.remove_unreferenced_vertices()
-    edges = np.sort(view.edges, axis=1).astype(np.int64)
+    triangles = np.asarray(view.faces, dtype=np.int64)
+    edges = np.sort(triangles[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2), axis=1)
     keys = edges[:, 0] * len(view.vertices) + edges[:, 1]  # 1-D: 40x faster than rows
-    _, counts = np.unique(keys, return_counts=True)
+    order = np.argsort(keys, kind="stable")
+    keys = keys[order]
+    starts = np.flatnonzero(np.r_[True, keys[1:] != keys[:-1]])
+    counts = np.diff(np.r_[starts, len(keys)])
     non_manifold = int((counts > 2).sum())
-    view, pieces, faces = _drop_floaters(view, cells)
+    pairs = order[starts[counts == 2, None] + np.arange(2)] // 3  # faces sharing a manifold edge
+    view, pieces, faces = _drop_floaters(view, pairs, cells)
     return view, Cleaning(duplicates, zero, pieces, faces, non_manifold)
 
 
-def _drop_floaters(view: trimesh.Trimesh, cells: int) -> tuple[trimesh.Trimesh, int, int]:
-    labels = trimesh.graph.connected_component_labels(view.face_adjacency, len(view.faces))
+def _components(pairs: np.ndarray, count: int) -> np.ndarray:
+    """(F,) piece of each of ``count`` faces, joined by the face ``pairs`` (P, 2)
+    that share an edge no other face has: trimesh's ``face_adjacency`` and
+    ``connected_component_labels``, without sorting the edges a second time."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    graph = coo_matrix((np.ones(len(pairs), dtype=bool), (pairs[:, 0], pairs[:, 1])),
+                       shape=(count, count))  # fmt: skip
+    return connected_components(graph, directed=False)[1]
+
+
+def _drop_floaters(
+    view: trimesh.Trimesh, pairs: np.ndarray, cells: int
+) -> tuple[trimesh.Trimesh, int, int]:
+    labels = _components(pairs, len(view.faces))
     count = int(labels.max()) + 1 if len(labels) else 0
     if count < 2:
         return view, 0, 0
