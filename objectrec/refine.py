@@ -371,6 +371,15 @@ def _samples(mesh: trimesh.Trimesh, count: int, seed: int) -> np.ndarray:
     return np.asarray(points, dtype=np.float64)
 
 
+def _join(meshes: list[trimesh.Trimesh]) -> trimesh.Trimesh:
+    """The meshes as one, vertices and faces stacked (``trimesh.util.concatenate``'s
+    geometry without its copies of every cached and visual property)."""
+    offsets = np.cumsum([0] + [len(m.vertices) for m in meshes[:-1]])
+    vertices = np.concatenate([np.asarray(m.vertices, dtype=np.float64) for m in meshes])
+    faces = np.concatenate([np.asarray(m.faces) + o for m, o in zip(meshes, offsets, strict=True)])
+    return trimesh.Trimesh(vertices, faces, process=False)
+
+
 def refine(obj: ArticulatedObject, config: RefineConfig | None = None) -> ArticulatedObject:
     """``obj`` with every movable joint snapped, re-pivoted and swept (see the
     module doc); its report in ``metadata["refinement"]``. Every link keeps its
@@ -380,7 +389,7 @@ def refine(obj: ArticulatedObject, config: RefineConfig | None = None) -> Articu
     rest = link_meshes(obj)
     if not movable or not rest:
         return dataclasses.replace(obj, metadata={**obj.metadata, REFINEMENT_KEY: {}})
-    whole = trimesh.util.concatenate(list(rest.values()))
+    whole = _join(list(rest.values()))
     size = float(np.ptp(whole.vertices, axis=0).max())
     tol = cfg.tolerance * size
     occupancy = Occupancy(whole) if cfg.sweep else None
@@ -400,8 +409,8 @@ def _refine_joint(obj, name, rest, occupancy, size, tol, cfg):
     if not part_meshes:
         report.verdict = "immobile"
         return obj, report
-    part = trimesh.util.concatenate(part_meshes)
-    base = trimesh.util.concatenate(base_meshes) if base_meshes else None
+    part = _join(part_meshes)
+    base = _join(base_meshes) if base_meshes else None
     points = _samples(part, cfg.points, cfg.seed)
     dense = _samples(part, 4 * cfg.points, cfg.seed + 1)
     pose = forward_kinematics(obj)[joint.child]
