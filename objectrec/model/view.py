@@ -72,23 +72,28 @@ def clean(mesh: trimesh.Trimesh, cells: int = 96) -> tuple[trimesh.Trimesh, Clea
     if zero:
         view.update_faces(keep)
         view.remove_unreferenced_vertices()
-    triangles = np.asarray(view.faces, dtype=np.int64)
-    edges = np.sort(triangles[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2), axis=1)
-    keys = edges[:, 0] * len(view.vertices) + edges[:, 1]  # 1-D: 40x faster than rows
-    order = np.argsort(keys, kind="stable")
-    keys = keys[order]
-    starts = np.flatnonzero(np.r_[True, keys[1:] != keys[:-1]])
-    counts = np.diff(np.r_[starts, len(keys)])
-    non_manifold = int((counts > 2).sum())
-    pairs = order[starts[counts == 2, None] + np.arange(2)] // 3  # faces sharing a manifold edge
+    pairs, non_manifold = _edge_pairs(np.asarray(view.faces), len(view.vertices))
     view, pieces, faces = _drop_floaters(view, pairs, cells)
     return view, Cleaning(duplicates, zero, pieces, faces, non_manifold)
 
 
+def _edge_pairs(faces: np.ndarray, vertices: int) -> tuple[np.ndarray, int]:
+    """((P, 2) the pairs of faces that share an edge no other face has, the
+    number of edges more than two faces share), from one sort of 1-D edge keys
+    (40x faster than sorting rows; trimesh's ``face_adjacency`` sorts again)."""
+    edges = np.sort(np.asarray(faces, dtype=np.int64)[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2), axis=1)
+    keys = edges[:, 0] * vertices + edges[:, 1]
+    order = np.argsort(keys, kind="stable")
+    keys = keys[order]
+    starts = np.flatnonzero(np.r_[True, keys[1:] != keys[:-1]])
+    counts = np.diff(np.r_[starts, len(keys)])
+    pairs = order[starts[counts == 2, None] + np.arange(2)] // 3  # edge k is face k // 3's
+    return pairs, int((counts > 2).sum())
+
+
 def _components(pairs: np.ndarray, count: int) -> np.ndarray:
-    """(F,) piece of each of ``count`` faces, joined by the face ``pairs`` (P, 2)
-    that share an edge no other face has: trimesh's ``face_adjacency`` and
-    ``connected_component_labels``, without sorting the edges a second time."""
+    """(F,) piece of each of ``count`` faces, joined by the face ``pairs`` (P, 2):
+    trimesh's ``connected_component_labels`` of its ``face_adjacency``."""
     from scipy.sparse import coo_matrix
     from scipy.sparse.csgraph import connected_components
 

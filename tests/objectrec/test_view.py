@@ -65,3 +65,36 @@ def test_reconstruct_returns_every_input_face_exactly_once(random_net):  # noqa:
     obj = MonoArtReconstructor(random_net, reobserve=48).reconstruct(mesh)
     _check_partition(obj, mesh)
     assert obj.metadata[CLEANING_KEY]["floater_pieces"] == 1
+
+
+def _pieces(labels: np.ndarray) -> set[frozenset[int]]:
+    return {frozenset(np.flatnonzero(labels == k).tolist()) for k in np.unique(labels)}
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_pieces_are_trimeshs_face_adjacency_components(seed):
+    """clean's own edge pairing splits a mesh into the pieces trimesh finds: boxes
+    touching at a corner stay apart, a fin on a non-manifold edge stands alone."""
+    from objectrec.model.view import _components, _edge_pairs
+
+    rng = np.random.default_rng(seed)
+    parts = [trimesh.creation.box(extents=rng.uniform(0.2, 1.0, 3)) for _ in range(3)]
+    parts += [trimesh.creation.icosphere(subdivisions=1, radius=0.1) for _ in range(2)]
+    for part in parts:
+        part.apply_translation(rng.uniform(-1, 1, 3))
+    mesh = trimesh.util.concatenate(parts)
+    corner = mesh.vertices[parts[0].faces[0, 0]]  # a tetra sharing only that vertex
+    fin = np.array([mesh.faces[0, 0], mesh.faces[0, 1], len(mesh.vertices)])  # on face 0's edge
+    offsets = np.array([[0.3, 0, 0], [0, 0, 0], [-0.2, 0, 0], [0, -0.2, 0], [0, 0, -0.2]])
+    v = np.vstack([mesh.vertices, corner + offsets])
+    n = len(mesh.vertices)
+    tetra = np.array([[n + 1, n + 2, n + 3], [n + 1, n + 3, n + 4], [n + 1, n + 4, n + 2],
+                      [n + 2, n + 4, n + 3]])  # fmt: skip
+    mesh = trimesh.Trimesh(v, np.vstack([mesh.faces, fin, tetra]), process=False)
+    mesh.merge_vertices()  # the tetra's corner becomes the box's vertex
+    pairs, non_manifold = _edge_pairs(mesh.faces, len(mesh.vertices))
+    ours = _components(pairs, len(mesh.faces))
+    theirs = trimesh.graph.connected_component_labels(mesh.face_adjacency, len(mesh.faces))
+    assert _pieces(ours) == _pieces(theirs)
+    assert non_manifold == 1  # face 0's edge, with its two faces and the fin
+    assert len(_pieces(ours)) == len(parts) + 2  # the fin and the tetra: pieces of their own
