@@ -11,12 +11,20 @@ Per object under ``/World/Objects``, three checks:
    convex pieces of at most ``MAX_HULL_VERTICES`` points; and the UsdPhysics
    parser finds its articulation (for objects with joints) and every one of
    its joints connects two of its bodies;
-3. ``newton``: the objects that passed 1 and 2 are loaded in Newton and
-   simulated for ``seconds`` with each articulated object's movable joint of
-   the largest travel (the first by path among equals) driven toward a target
-   inside its limits (gains critically damped from the moving part's mass):
-   poses stay finite, the driven joint gets at least halfway to its target,
-   and every body welded to the world (fixed-base roots) stays within 1 cm.
+3. ``newton``: the objects that passed 1 and 2 are loaded in Newton with the
+   stage's own drives and simulated twice for ``seconds``
+   (:mod:`scenekit.motion`): every limited joint driven to 60 % of its range
+   must end within 2 deg / 5 mm of it; with every drive off, every movable
+   joint of an object welded to the world must stay within 1 deg / 2 mm of
+   rest under gravity (a free object falls or settles); poses stay
+   finite, and every body welded to the world (fixed-base roots) within 2 mm;
+4. ``mujoco``: the same two runs of each such object's MJCF, where the build
+   wrote one (``objects/<id>/mjcf/<id>.xml`` beside the stage; without it the
+   check is left out, and a note says so).
+
+Each joint that fails says so in its object's notes, by its own name
+(``newton: joint_3: driven to 53.4 deg, reached 45.1 ...``); every joint's
+figures are in :attr:`ObjectVerdict.joints`.
 
 An object's verdict is ``pass`` only when all three pass; a check that was
 not run (``newton`` for an object that failed 1 or 2, or when Newton cannot
@@ -34,12 +42,14 @@ from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 
-__all__ = ["ObjectVerdict", "StageVerdict", "validate_stage"]
+from .motion import JointCheck, run_mujoco, run_newton, target
+
+__all__ = ["JointCheck", "ObjectVerdict", "StageVerdict", "validate_stage"]
 
 _ROOT = "/World/Objects"
 
-_LEVER_M = 0.3
-"""Distance of a hinged part's mass from its axis, for drive gains and travel (m)."""
+_ANCHOR_TOLERANCE = 0.002
+"""m a body welded to the world may move in either run."""
 
 _AXES = ("X", "Y", "Z")
 
@@ -49,12 +59,14 @@ class ObjectVerdict:
     """What validation found for one object.
 
     ``checks``: check name -> True (passed), False (failed) or None (not run).
+    ``joints``: joint prim path -> its :class:`~scenekit.motion.JointCheck`,
+    for every movable joint.
     """
 
     id: str
     checks: dict[str, bool | None] = field(default_factory=dict)
     notes: list[str] = field(default_factory=list)
-    driven: dict[str, float] | None = None  # joint path, target, reached
+    joints: dict[str, JointCheck] = field(default_factory=dict)
 
     @property
     def ok(self) -> bool:
@@ -101,14 +113,7 @@ def _error_paths(error) -> list[str]:
     return [str(site.GetPrim().GetPath()) for site in error.GetSites() if site.GetPrim()]
 
 
-def _drive_target(lower: float | None, upper: float | None, angular: bool) -> float:
-    if lower is None or upper is None:  # continuous
-        return 0.6
-    span_end = upper if abs(upper) >= abs(lower) else lower
-    return 0.5 * span_end if angular else 0.6 * span_end
-
-
-def validate_stage(path: str | os.PathLike, seconds: float = 1.0) -> StageVerdict:
+def validate_stage(path: str | os.PathLike, seconds: float = 2.0) -> StageVerdict:
     """Check every object of the stage at ``path`` (see the module doc)."""
     from pxr import Tf, Usd, UsdPhysics
 
@@ -153,7 +158,6 @@ def validate_stage(path: str | os.PathLike, seconds: float = 1.0) -> StageVerdic
     ):
         for p, desc in zip(*parsed.get(kind, ([], [])), strict=True):
             joints[str(p)] = (kind, desc)
-    drives: dict[str, tuple[str, float, bool, float]] = {}
     anchored: dict[str, list[str]] = {}  # object id -> bodies welded to the world
     for v in verdicts.values():
         prefix = f"{_ROOT}/{v.id}/"
@@ -174,16 +178,13 @@ def validate_stage(path: str | os.PathLike, seconds: float = 1.0) -> StageVerdic
             for d in (d for k, d in mine.values() if k == UsdPhysics.ObjectType.FixedJoint)
             if not str(d.body0)
         ]
-        if movable:
-            ranges = {q: _range(*d) for q, d in movable.items()}
-            # the joint that moves its part furthest (a door before its knob):
-            # a travel of millimetres is within the solver's slop
-            p = max(sorted(movable), key=lambda q: _travel(*ranges[q]))
-            angular, lo, hi = ranges[p]
-            target = _drive_target(lo, hi, angular)
-            drives[v.id] = (p, target, angular, _moving_mass(stage, str(movable[p][1].body1)))
+        for p in sorted(movable):
+            angular, lo, hi = _range(*movable[p])
+            name = stage.GetPrimAtPath(p).GetAttribute("scenekit:name")
+            name = name.Get() if name and name.HasAuthoredValue() else p.rsplit("/", 1)[-1]
+            v.joints[p] = JointCheck(p, name, angular, target(lo, hi), held=bool(anchored[v.id]))
 
-    problems = _simulate(path, stage, verdicts, drives, anchored, seconds)
+    problems = _simulate(path, stage, verdicts, anchored, seconds)
     return StageVerdict(path, list(verdicts.values()), problems)
 
 
@@ -324,50 +325,22 @@ def _range(kind, desc) -> tuple[bool, float | None, float | None]:
     return (angular, math.radians(lo), math.radians(hi)) if angular else (angular, lo, hi)
 
 
-def _travel(angular: bool, lower: float | None, upper: float | None) -> float:
-    """How far a joint moves its part over its range, in metres (an angle at
-    _LEVER_M from the axis, as the drive gains assume; no limits: a full turn)."""
-    if lower is None or upper is None:
-        return _LEVER_M * 2 * math.pi if angular else math.inf
-    return _LEVER_M * (upper - lower) if angular else upper - lower
-
-
-def _moving_mass(stage, body: str) -> float:
-    from pxr import UsdPhysics
-
-    prim = stage.GetPrimAtPath(body) if body else None
-    if not prim:
-        return 1.0
-    mass = UsdPhysics.MassAPI(prim).GetMassAttr().Get()
-    return float(mass) if mass and mass > 0 else 1.0
-
-
-def _simulate(path, stage, verdicts, drives, anchored, seconds) -> list[str]:
-    """Drive in Newton the objects that passed the checks before it (the others
-    are left out of a flattened copy, their ``newton`` check None); returns
-    what concerns the stage as a whole: that Newton cannot load or run it."""
-    from assetio.sim import drive_newton
-
+def _simulate(path, stage, verdicts, anchored, seconds) -> list[str]:
+    """Run the motion checks on the objects that passed the checks before them
+    (the others are left out of a flattened copy, their ``newton`` and
+    ``mujoco`` checks None); returns what concerns the stage as a whole: that
+    Newton cannot load or run it."""
     left_out = sorted(i for i, v in verdicts.items() if v.failed)
     run = {i: v for i, v in verdicts.items() if i not in left_out}
     for v in verdicts.values():
         v.checks["newton"] = None
     if not run:
         return []
-    drives = {i: d for i, d in drives.items() if i in run}
-    targets = {p: t for p, t, _, _ in drives.values()}
-    # Critically damped at 2 Hz for the moving body's mass (taken _LEVER_M
-    # from a hinge): stiff enough to move it within a second, never violent.
-    omega = 2 * math.pi * 2.0
-    gains = {}
-    for p, _, angular, mass in drives.values():
-        inertia = mass * _LEVER_M**2 if angular else mass
-        ke = inertia * omega**2
-        gains[p] = (ke, 2.0 * math.sqrt(ke * inertia))
+    joints = [j for v in run.values() for j in v.joints.values()]
     with tempfile.TemporaryDirectory(prefix="scenekit-validate-") as tmp:
         try:
             stage_path = _without(stage, left_out, Path(tmp)) if left_out else path
-            result = drive_newton(stage_path, targets, gains, seconds=seconds)
+            results = run_newton(stage_path, joints, seconds)
         except Exception as e:  # Newton rejects the stage: one verdict, not one per object
             without = f" (left out, failing the checks before it: {', '.join(left_out)})"
             return [
@@ -375,25 +348,44 @@ def _simulate(path, stage, verdicts, drives, anchored, seconds) -> list[str]:
                 f"{type(e).__name__}: {e}"
             ]
     for v in run.values():
-        prefix = f"{_ROOT}/{v.id}/"
-        ok = result.finite
-        if not result.finite:
-            v.notes.append("newton: non-finite body poses")
-        if v.id in drives:
-            p, target, angular, _ = drives[v.id]
-            reached = result.q.get(p, 0.0)
-            v.driven = {"joint": p, "target": target, "reached": reached}
-            if not abs(reached - target) <= 0.5 * abs(target):
-                ok = False
-                unit = "rad" if angular else "m"
-                v.notes.append(f"newton: {p} reached {reached:.3f} of {target:.3f} {unit}")
-        drifts = {b: d for b, d in result.body_drift.items() if b.startswith(prefix)}
-        for b in anchored.get(v.id, []):
-            if b in drifts and not drifts[b] <= 0.01:
-                ok = False
-                v.notes.append(f"newton: {b} is fixed to the world but moved {drifts[b]:.3f} m")
-        v.checks["newton"] = bool(ok)
+        notes = [n for j in v.joints.values() for n in j.failures("newton")]
+        for run_name, result in zip(("drive", "gravity"), results, strict=True):
+            if not result.finite:
+                notes.append(f"newton: non-finite body poses ({run_name} run)")
+            for b in anchored.get(v.id, []):
+                moved = result.body_drift.get(b, 0.0)
+                if not moved <= _ANCHOR_TOLERANCE:
+                    notes.append(
+                        f"newton: {b} is fixed to the world but moved {moved * 1e3:.1f} mm "
+                        f"({run_name} run)"
+                    )
+        v.checks["newton"] = not notes
+        v.notes += notes
+    for v in run.values():
+        _mujoco(path, v, seconds)
     return []
+
+
+def _mujoco(stage_path: Path, v: ObjectVerdict, seconds: float) -> None:
+    """The motion checks of ``v``'s MJCF in MuJoCo, where the build wrote one."""
+    mjcf = Path(stage_path).parent / "objects" / v.id / "mjcf" / f"{v.id}.xml"
+    if not mjcf.is_file():
+        v.notes.append(f"mujoco: not run (no {mjcf.relative_to(Path(stage_path).parent)})")
+        return
+    try:
+        results = run_mujoco(mjcf, v.joints.values(), seconds)
+    except Exception as e:
+        v.checks["mujoco"] = False
+        v.notes.append(f"mujoco: cannot load or simulate {mjcf.name}: {type(e).__name__}: {e}")
+        return
+    notes = [n for j in v.joints.values() for n in j.failures("mujoco")]
+    notes += [
+        f"mujoco: non-finite poses ({run_name} run)"
+        for run_name, result in zip(("drive", "gravity"), results, strict=True)
+        if not result.finite
+    ]
+    v.checks["mujoco"] = not notes
+    v.notes += notes
 
 
 def _without(stage, ids: list[str], folder: Path) -> Path:

@@ -4,60 +4,133 @@ from __future__ import annotations
 
 import pytest
 
+from assetio import examples
 from assetio.collision import CollisionConfig
 from scenekit import BuildOptions, build_scene
 from scenekit.cli import EXIT_INVALID, EXIT_OK, main
+from scenekit.motion import DRIVE_TOLERANCE, REST_TOLERANCE
 from scenekit.validate import validate_stage
 
 from .conftest import LookupReconstructor
 
 pytestmark = pytest.mark.sim
+O = "/World/Objects"
 
 
 @pytest.fixture(scope="module")
 def stage(tmp_path_factory):
     pytest.importorskip("newton")
+    pytest.importorskip("mujoco")
     from .conftest import write_scene
 
     root = tmp_path_factory.mktemp("validate")
-    options = BuildOptions(collision=CollisionConfig(method="hull"), formats=("usd",))
+    options = BuildOptions(collision=CollisionConfig(method="hull"), formats=("usd", "mjcf"))
     build_scene(write_scene(root / "scene"), root / "out", reconstructor=LookupReconstructor(),
                 options=options)  # fmt: skip
     return root / "out" / "scene.usda"
 
 
-def test_every_object_passes_and_first_joints_move(stage):
-    verdicts = {v.id: v for v in validate_stage(stage)}
+@pytest.fixture(scope="module")
+def verdicts(stage):
+    return {v.id: v for v in validate_stage(stage)}
+
+
+def test_every_object_passes_in_newton_and_mujoco(verdicts):
     assert set(verdicts) == {"cab", "lap", "door"}
     for v in verdicts.values():
         assert v.ok, (v.id, v.checks, v.notes)
-    cab = verdicts["cab"].driven
-    assert cab["joint"].startswith("/World/Objects/cab/joints/")
-    assert abs(cab["reached"] - cab["target"]) <= 0.5 * abs(cab["target"])
-    assert verdicts["door"].driven is None  # rigid: nothing to drive
+    assert set(verdicts["cab"].checks) == {"usd", "physics", "newton", "mujoco"}
+    assert verdicts["door"].joints == {}  # rigid: nothing to drive
 
 
-def test_the_joint_of_the_largest_travel_is_driven(stage, tmp_path):
-    """Doors turned into 1-degree flaps (5 mm at 0.3 m): a drawer (0.35 m of
-    slide, the first by path of the two) is driven instead, and reaches its target."""
+def test_every_limited_joint_is_driven_to_60_percent_of_its_range(verdicts):
+    """Both doors and both drawers of the cabinet, each within 2 deg / 5 mm in
+    both simulators, and each still within 1 deg / 2 mm with drives off."""
+    cab = examples.cabinet()
+    checks = {j.name: j for j in verdicts["cab"].joints.values()}
+    assert set(checks) == {j.name for j in cab.movable_joints}
+    for name, check in checks.items():
+        lo, hi = cab.joint(name).limits
+        if not check.angular:  # the cabinet is built at scale 1.2: prismatic limits stretch
+            lo, hi = 1.2 * lo, 1.2 * hi
+        assert check.target == pytest.approx(lo + 0.6 * (hi - lo))
+        k = 0 if check.angular else 1
+        for sim in ("newton", "mujoco"):
+            assert abs(check.reached[sim] - check.target) <= DRIVE_TOLERANCE[k], (name, sim)
+            assert check.moved[sim] <= REST_TOLERANCE[k], (name, sim)
+
+
+def _copy(stage, folder):
+    """The build folder of ``stage`` copied into ``folder`` (MJCF included)."""
+    import shutil
+
+    out = folder / "copy"
+    shutil.copytree(stage.parent, out)
+    return out / "scene.usda"
+
+
+def test_a_joint_that_cannot_reach_its_target_is_named(stage, tmp_path):
+    """The left door's drive made 100 times weaker: Newton leaves it short, and
+    the note names the joint and its figures; the other objects pass."""
     from pxr import Usd, UsdPhysics
 
-    small = tmp_path / "small.usda"
-    s = Usd.Stage.Open(str(stage))
-    s.GetRootLayer().Export(str(small))
-    s = Usd.Stage.Open(str(small))
-    joints = s.GetPrimAtPath("/World/Objects/cab/joints").GetChildren()
-    hinges = [UsdPhysics.RevoluteJoint(p) for p in joints if p.IsA(UsdPhysics.RevoluteJoint)]
-    assert len(hinges) == 2
-    for hinge in hinges:
-        hinge.GetLowerLimitAttr().Set(0.0)
-        hinge.GetUpperLimitAttr().Set(1.0)
+    path = _copy(stage, tmp_path)
+    s = Usd.Stage.Open(str(path))
+    drive = UsdPhysics.DriveAPI(s.GetPrimAtPath(f"{O}/cab/joints/door_left_hinge"), "angular")
+    drive.GetStiffnessAttr().Set(drive.GetStiffnessAttr().Get() / 100)
     s.GetRootLayer().Save()
-    before = {v.id: v for v in validate_stage(stage)}["cab"].driven
-    after = {v.id: v for v in validate_stage(small)}["cab"]
-    assert before["joint"].endswith("door_left_hinge")
-    assert after.driven["joint"].endswith("drawer_0_slide"), after.driven
-    assert after.ok, (after.checks, after.notes)
+    verdicts = {v.id: v for v in validate_stage(path)}
+    cab = verdicts["cab"]
+    assert cab.checks["newton"] is False and cab.checks["mujoco"] is True
+    (note,) = [n for n in cab.notes if n.startswith("newton:")]
+    assert note.startswith("newton: door_left_hinge: driven to ") and "at most 2)" in note, note
+    assert verdicts["lap"].ok and verdicts["door"].ok
+
+
+@pytest.fixture(scope="module")
+def upside_down(tmp_path_factory):
+    """A fixed-base laptop upside down (half a turn about Y): its closed lid hangs from its
+    hinge at rest (the friction written for this placement holds it)."""
+    from .conftest import write_scene
+
+    root = tmp_path_factory.mktemp("upside_down")
+    pose = {"rotation": [0.0, 0.0, 1.0, 0.0], "translation": [0.0, 0.0, 0.5]}
+    scene = write_scene(root / "scene", [{"id": "lap", "mesh": "laptop.obj", "pose": pose}])
+    options = BuildOptions(collision=CollisionConfig(method="hull"), formats=("usd", "mjcf"))
+    build_scene(scene, root / "out", reconstructor=LookupReconstructor(), options=options)
+    return root / "out" / "scene.usda"
+
+
+def test_a_lid_without_friction_sags_under_gravity(upside_down, tmp_path):
+    """The hanging lid holds in both simulators; with its friction removed, in the
+    USD and in the MJCF, it falls with drives off, and both say so by its name."""
+    from pxr import Usd
+
+    (held,) = validate_stage(upside_down)
+    assert held.ok, held.notes
+    path = _copy(upside_down, tmp_path)
+    s = Usd.Stage.Open(str(path))
+    s.GetPrimAtPath(f"{O}/lap/joints/lid_hinge").GetAttribute("newton:friction").Set(0.0)
+    s.GetRootLayer().Save()
+    mjcf = path.parent / "objects" / "lap" / "mjcf" / "lap.xml"
+    text = mjcf.read_text()
+    assert text.count('frictionloss="') == 1
+    start = text.index('frictionloss="')
+    mjcf.write_text(text[:start] + 'frictionloss="0.0"' + text[text.index('"', start + 14) + 1 :])
+    (lap,) = validate_stage(path)
+    assert lap.checks["newton"] is False and lap.checks["mujoco"] is False, lap.notes
+    for sim in ("newton", "mujoco"):
+        assert any(
+            n.startswith(f"{sim}: lid_hinge: moved ") and "under gravity with drives off" in n
+            for n in lap.notes
+        ), lap.notes
+
+
+def test_without_mjcf_mujoco_is_left_out_and_said(stage, tmp_path):
+    path = _corrupt(stage, tmp_path, lambda s: None)
+    cab = {v.id: v for v in validate_stage(path)}["cab"]
+    assert "mujoco" not in cab.checks and cab.ok
+    assert "mujoco: not run (no objects/cab/mjcf/cab.xml)" in cab.notes
 
 
 def test_a_broken_joint_fails_its_object_only(stage, tmp_path, capsys):
@@ -92,8 +165,6 @@ def test_a_build_folder_and_bad_paths(stage, tmp_path, capsys):
 
 
 # -- what the simulators reject, one corruption of the built stage each ---------------------------
-
-O = "/World/Objects"
 
 
 def _corrupt(stage, folder, edit):
