@@ -223,10 +223,10 @@ def _cmd_validate(args) -> int:
         return EXIT_INPUT
     mark = {True: "ok", False: "FAIL", None: "-"}  # None: not run
     table = Table(title=str(args.stage))
-    for col in ("object", "usd", "physics", "newton", "verdict", "notes"):
+    for col in ("object", "usd", "physics", "newton", "mujoco", "verdict", "notes"):
         table.add_column(col)
     for v in verdict.objects:
-        marks = [mark[v.checks.get(c)] for c in ("usd", "physics", "newton")]
+        marks = [mark[v.checks.get(c)] for c in ("usd", "physics", "newton", "mujoco")]
         status = "pass" if v.ok else "FAIL" if v.failed else "-"
         table.add_row(v.id, *marks, status, "; ".join(v.notes[:3]))
     if verdict.objects:
@@ -483,9 +483,9 @@ def _parser() -> argparse.ArgumentParser:
     b.add_argument("--previews", action="store_true", help="also render previews/<id>.png")
     b.set_defaults(run=_cmd_build)
 
-    v = sub.add_parser("validate", help="check a built stage in USD validators and Newton")
+    v = sub.add_parser("validate", help="check a built stage: USD validators, Newton, MuJoCo")
     v.add_argument("stage", type=Path, help="a built scene.usda, or its build folder")
-    v.add_argument("--seconds", type=float, default=1.0, help="simulated time")
+    v.add_argument("--seconds", type=float, default=2.0, help="simulated time per run")
     v.set_defaults(run=_cmd_validate)
 
     r = sub.add_parser("render", help="render each object at several states (PNG)")
