@@ -425,7 +425,7 @@ def _describe(placed: Placed) -> tuple[list[dict], list[dict]]:
         {
             "name": link.name,
             "label": link.label,
-            "mass_kg": link.mass_properties.mass if link.mesh is not None else 0.0,
+            "mass_kg": obj.inertials[link.name].mass if link.mesh is not None else 0.0,
             "faces": 0 if link.mesh is None else len(link.mesh.faces),
             "collision_pieces": len(link.collision or ()),
             "confidence": confidence.get(link.name),
