@@ -99,6 +99,9 @@ class ProposalConfig:
     """A bump standing off at least this share of its width is a knob, else a button."""
     ring: float = 3.0
     """Cells around a bump's footprint in which its face must show on every side."""
+    flat_degrees: float = 5.0
+    """... and be flat: its normals there at most this far from the face's direction
+    on average (a handle on a pot's curved side is not a knob)."""
     min_points: int = 6
     """Samples a bump holds at least."""
     match_iou: float = 0.3
@@ -141,18 +144,31 @@ class Proposal:
 
 
 def sample(mesh: trimesh.Trimesh, cfg: ProposalConfig | None = None) -> Surface:
-    """``cfg.points`` samples of ``mesh`` by area (seeded)."""
+    """``cfg.points`` samples of ``mesh`` by area (seeded); only the sampled
+    faces' corners are read, so a large mesh costs its face areas (which
+    checking it already cached) and little more."""
     cfg = cfg or ProposalConfig()
-    points, faces = trimesh.sample.sample_surface(mesh, cfg.points, seed=cfg.seed)
-    normals = np.asarray(mesh.face_normals, dtype=np.float64)[faces]
-    size = float(np.ptp(np.asarray(mesh.vertices), axis=0).max())
-    area = float(mesh.area)  # cached by the sampling
-    return Surface(np.asarray(points, dtype=np.float64), normals, np.asarray(faces), size, area)
+    rng = np.random.default_rng(cfg.seed)
+    area_faces = np.asarray(mesh.area_faces)
+    cumulative = np.cumsum(area_faces)
+    area = float(cumulative[-1])
+    faces = np.searchsorted(cumulative, rng.random(cfg.points) * area, side="right")
+    faces = np.minimum(faces, len(area_faces) - 1)
+    vertices = np.asarray(mesh.vertices, dtype=np.float64)
+    a, b, c = (vertices[np.asarray(mesh.faces)[faces, k]] for k in range(3))
+    u, v = rng.random((2, cfg.points, 1))
+    flip = (u + v) > 1.0
+    u, v = np.where(flip, 1.0 - u, u), np.where(flip, 1.0 - v, v)
+    points = a + u * (b - a) + v * (c - a)
+    normals = np.cross(b - a, c - a)
+    normals /= np.maximum(np.linalg.norm(normals, axis=1, keepdims=True), 1e-300)
+    size = float(np.ptp(vertices, axis=0).max())
+    return Surface(points, normals, faces, size, area)
 
 
 def _directions(points: np.ndarray) -> np.ndarray:
     """(5, 3): the object's four sides (its footprint laid square) and the top."""
-    frame = rotation_z(-level_angle(points))
+    frame = rotation_z(-level_angle(points[:: max(1, len(points) // 2048)]))
     x, y = frame[:, 0], frame[:, 1]
     return np.array([x, -x, y, -y, [0.0, 0.0, 1.0]])
 
@@ -164,14 +180,12 @@ def _faces_along(h: np.ndarray, facing: np.ndarray, cell: float, least: int) -> 
     hf = h[facing]
     if len(hf) < least:
         return []
-    bins = np.arange(hf.min() - cell, hf.max() + 1.5 * cell, cell / 2)
-    counts, edges = np.histogram(hf, bins)
+    start, width = float(hf.min()) - cell, cell / 2
+    counts = np.bincount(((hf - start) / width).astype(np.int64))
+    edges = start + width * np.arange(len(counts) + 1)
     smooth = np.convolve(counts, np.ones(3), mode="same")
-    peaks = [
-        i for i in range(len(smooth))
-        if smooth[i] >= least and smooth[i] >= smooth[max(i - 1, 0)]
-        and smooth[i] > smooth[min(i + 1, len(smooth) - 1)] - (i == len(smooth) - 1)
-    ]  # fmt: skip
+    padded = np.r_[-1.0, smooth, -1.0]
+    peaks = np.flatnonzero((smooth >= least) & (smooth >= padded[:-2]) & (smooth > padded[2:]))
     heights = []
     for i in peaks:
         centre = 0.5 * (edges[i] + edges[i + 1])
@@ -187,30 +201,39 @@ def _basis(d: np.ndarray) -> np.ndarray:
     return np.stack([u, np.cross(d, u)])
 
 
-def _surrounded(face2: np.ndarray, centre: np.ndarray, radius: float, ring: float) -> bool:
-    """Whether face samples (K, 2) lie in all four quadrants of the ring of
-    width ``ring`` around a footprint of ``radius`` about ``centre``."""
-    off = face2 - centre
+def _surrounded(face: tuple[np.ndarray, np.ndarray], centre: np.ndarray, radius: float,
+                cell: float, cfg: ProposalConfig) -> bool:  # fmt: skip
+    """Whether the face's samples (``face``: their (K, 2) places and (K,) normals'
+    cosines to the face's direction) lie in all four quadrants of the ring
+    :attr:`ProposalConfig.ring` cells wide around a footprint of ``radius``
+    about ``centre``, and the face is flat there (their mean cosine within
+    :attr:`ProposalConfig.flat_degrees`)."""
+    places, cosines = face
+    off = places - centre
     r = np.linalg.norm(off, axis=1)
-    near = off[(r >= radius) & (r <= radius + ring)]
+    ring = (r >= radius) & (r <= radius + cfg.ring * cell)
+    near = off[ring]
     if len(near) < 4:
         return False
     quadrant = (near[:, 0] >= 0).astype(int) * 2 + (near[:, 1] >= 0).astype(int)
-    return len(np.unique(quadrant)) == 4
+    if len(np.unique(quadrant)) < 4:
+        return False
+    return float(cosines[ring].mean()) >= math.cos(math.radians(cfg.flat_degrees))
 
 
 def find_proposals(surface: Surface, cfg: ProposalConfig | None = None) -> list[Proposal]:
     """Knobs and buttons on ``surface`` (see the module doc), best first."""
     cfg = cfg or ProposalConfig()
     pts, nrm = surface.points, surface.normals
+    if len(pts) < 2 * cfg.min_points:
+        return []
     cell = surface.size / cfg.cells
     cos = math.cos(math.radians(cfg.facing_degrees))
     least = max(cfg.min_points, int(cfg.plane_share * len(pts)))
-    if len(pts) < 2 * cfg.min_points:
-        return []
-    # 1.5 times the spacing of N samples spread evenly over the area: a row of
-    # knobs a few centimetres apart stays a row of pieces
+    # neighbours: within 1.5 times the spacing of N samples spread evenly over
+    # the area (a row of knobs a few centimetres apart stays a row of pieces)
     jump = 1.5 * math.sqrt(surface.area / len(pts))
+    pairs = cKDTree(pts).query_pairs(jump, output_type="ndarray")
     found: list[Proposal] = []
     taken = np.zeros(len(pts), dtype=bool)
     for d in _directions(pts):
@@ -218,44 +241,49 @@ def find_proposals(surface: Surface, cfg: ProposalConfig | None = None) -> list[
         facing = nrm @ d >= cos
         basis = _basis(d)
         for h0 in _faces_along(h, facing, cell, least):
-            face2 = pts[facing & (np.abs(h - h0) <= cell)] @ basis.T
-            ahead = np.flatnonzero(
-                (h > h0 + cfg.stand * cell) & (h <= h0 + cfg.max_height * cell) & ~taken
-            )
-            for members in _pieces(pts, ahead, jump, cfg.min_points):
-                prop = _proposal(members, pts, h, h0, d, basis, face2, cell, cfg)
+            ahead = (h > h0 + cfg.stand * cell) & (h <= h0 + cfg.max_height * cell) & ~taken
+            if ahead.sum() < cfg.min_points:
+                continue
+            on_face = facing & (np.abs(h - h0) <= cell)
+            face = (pts[on_face] @ basis.T, nrm[on_face] @ d)
+            for members in _pieces(pairs, ahead, cfg.min_points):
+                prop = _proposal(members, pts, h, h0, d, basis, face, cell, cfg)
                 if prop is not None:
                     found.append(prop)
                     taken[members] = True
     return sorted(found, key=lambda p: -p.score)
 
 
-def _pieces(pts: np.ndarray, ahead: np.ndarray, jump: float, least: int):
-    """The connected pieces (index arrays into ``pts``) of the samples ``ahead``,
-    linked where two lie within ``jump``."""
-    if len(ahead) < least:
-        return []
-    pairs = cKDTree(pts[ahead]).query_pairs(jump, output_type="ndarray")
-    n = len(ahead)
-    graph = coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), (n, n))
+def _pieces(pairs: np.ndarray, ahead: np.ndarray, least: int) -> list[np.ndarray]:
+    """The connected pieces (index arrays) of the samples marked ``ahead``,
+    linked by the neighbour ``pairs`` (E, 2) between two of them."""
+    idx = np.flatnonzero(ahead)
+    local = np.cumsum(ahead) - 1  # sample -> its place among idx
+    edges = local[pairs[ahead[pairs[:, 0]] & ahead[pairs[:, 1]]]]
+    n = len(idx)
+    graph = coo_matrix((np.ones(len(edges)), (edges[:, 0], edges[:, 1])), (n, n))
     count, piece = connected_components(graph, directed=False)
     sizes = np.bincount(piece, minlength=count)
-    return [ahead[piece == c] for c in np.flatnonzero(sizes >= least)]
+    return [idx[piece == c] for c in np.flatnonzero(sizes >= least)]
 
 
-def _proposal(members, pts, h, h0, d, basis, face2, cell, cfg) -> Proposal | None:
+def _proposal(members, pts, h, h0, d, basis, face, cell, cfg) -> Proposal | None:
     flat = pts[members] @ basis.T
+    longest = cfg.max_extent * cfg.cells * cell
+    aligned = np.ptp(flat, axis=0)
+    # cheap bounds first: the least-area rectangle is at least the aligned box's
+    # longest side / sqrt(2) long and at most its shortest side wide
+    if aligned.max() > math.sqrt(2.0) * longest or aligned.min() < cfg.min_width * cell:
+        return None
     try:  # the footprint's least-area rectangle
         to_rect, extents = trimesh.bounds.oriented_bounds_2D(flat)
     except Exception:  # a degenerate (collinear) footprint
         return None
     length, width = float(max(extents)), float(min(extents))
-    if length > cfg.max_extent * cfg.cells * cell or width < cfg.min_width * cell:
-        return None
-    if length > cfg.handle_ratio * width:
+    if length > longest or width < cfg.min_width * cell or length > cfg.handle_ratio * width:
         return None
     centre2 = (np.linalg.inv(to_rect) @ [0.0, 0.0, 1.0])[:2]  # the rectangle's centre
-    if not _surrounded(face2, centre2, 0.5 * length, cfg.ring * cell):
+    if not _surrounded(face, centre2, 0.5 * length, cell, cfg):
         return None
     height = float(h[members].max() - h0)
     stand_off = np.clip((height / cell - cfg.stand) / 3.0, 0.0, 1.0)
@@ -317,6 +345,8 @@ def merge_proposals(
     cfg = cfg or ProposalConfig()
     rcfg = RefineConfig()
     tol = rcfg.tolerance * surface.size
+    if not proposals:
+        return dataclasses.replace(obj, metadata={**obj.metadata, PROPOSALS_KEY: []})
     links, joints = list(obj.links), list(obj.joints)
     root = links.index(obj.root)
     owner = _sample_links(obj, surface)

@@ -147,7 +147,10 @@ def _two_links(mesh, in_part):
 
 
 def test_a_knob_the_result_also_sees_raises_its_confidence(knob_cabinet):
-    obj = _two_links(knob_cabinet, lambda c: np.linalg.norm(c - KNOB_AT, axis=1) < 0.04)
+    def knob(c):  # the knob's faces, as a network that found it would give them
+        return (np.linalg.norm(c - KNOB_AT, axis=1) < 0.04) & (c[:, 1] < -0.25 - CELL)
+
+    obj = _two_links(knob_cabinet, knob)
     out = propose(obj, knob_cabinet)
     (report,) = out.metadata[PROPOSALS_KEY]
     assert report["verdict"] == "matched" and report["link"] == "door"
