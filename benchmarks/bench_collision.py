@@ -57,12 +57,17 @@ from assetio.collision import CollisionConfig, CollisionError, convex_hull
 REPO = Path(__file__).resolve().parents[1]
 KITCHEN = REPO / "examples" / "kitchen" / "scene.json"
 
-_TODAY = {"threshold": 0.08, "max_pieces": 16, "resolution": 500, "mcts_iterations": 20}
+_TODAY = dict(method="coacd", threshold=0.08, max_pieces=16, resolution=500, mcts_iterations=20)
 METHODS = {
     "coacd-today": CollisionConfig(**_TODAY, timeout=10.0),
     "coacd-today-unbounded": CollisionConfig(**_TODAY),
     "coacd-fast": CollisionConfig(
-        threshold=0.15, resolution=300, preprocess_resolution=30, mcts_iterations=5, mcts_depth=2
+        method="coacd",
+        threshold=0.15,
+        resolution=300,
+        preprocess_resolution=30,
+        mcts_iterations=5,
+        mcts_depth=2,
     ),
     "vhacd": CollisionConfig(),
     "components": CollisionConfig(method="components"),

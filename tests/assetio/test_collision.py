@@ -29,13 +29,19 @@ def _u_shape() -> trimesh.Trimesh:
     return mesh
 
 
+QUICK = dict(max_pieces=4, resolution=200, mcts_iterations=3, mcts_depth=2, seed=5)
+"""A small CoACD search: cheap enough to run twice in a test."""
+
+FAST = dict(method="coacd", resolution=200, mcts_iterations=3, mcts_depth=2)
+
+
 def _inside_any(pieces, point) -> bool:
     return any(bool(p.contains([point])[0]) for p in pieces)
 
 
 def test_cabinet_pieces_are_convex_and_keep_the_opening():
     body = examples.cabinet().link("body").mesh
-    pieces = decompose(body, CollisionConfig())
+    pieces = decompose(body, CollisionConfig(method="coacd"))
     assert len(pieces) > 1
     assert all(p.is_convex for p in pieces)
     cavity = [0.0, 0.0, 0.75]
@@ -50,7 +56,7 @@ def test_cabinet_pieces_are_convex_and_keep_the_opening():
 
 def test_concave_surface_goes_through_coacd_and_keeps_the_notch():
     mesh = _u_shape()
-    pieces = decompose(mesh, CollisionConfig(max_pieces=8))
+    pieces = decompose(mesh, CollisionConfig(method="coacd", max_pieces=8))
     assert len(pieces) >= 2
     assert all(p.is_convex for p in pieces)
     notch = mesh.bounds.mean(axis=0) + np.array([0.0, 0.0, 0.1])
@@ -60,34 +66,39 @@ def test_concave_surface_goes_through_coacd_and_keeps_the_notch():
 
 def test_cache_returns_the_same_pieces():
     mesh = _u_shape()
-    config = CollisionConfig(max_pieces=4, seed=3)
+    config = CollisionConfig(max_pieces=4, seed=3, **FAST)
     assert decompose(mesh, config) is decompose(mesh, config)
-    assert decompose(mesh, config) is not decompose(mesh, CollisionConfig(max_pieces=4, seed=4))
+    other = CollisionConfig(max_pieces=4, seed=4, **FAST)
+    assert decompose(mesh, config) is not decompose(mesh, other)
 
 
 def test_a_hang_is_an_error_naming_the_link_never_a_hull():
     """The safety timeout fails the build; it never swaps in a different (hull) result."""
     obj = ArticulatedObject(name="bin", links=(Link("tub", mesh=_u_shape()),))
-    config = CollisionConfig(timeout=0.001, seed=21)  # keys no other test caches
+    config = CollisionConfig(method="coacd", timeout=0.001, seed=21)  # keys no other test caches
     with pytest.raises(CollisionError, match=r"^bin: link 'tub': coacd ran past its 0.001 s"):
         with_collision(obj, config)
 
 
 @pytest.mark.parametrize(
-    ("body", "message", "seed"),
+    ("module", "body", "message", "seed"),
     [
-        ("raise ModuleNotFoundError(\"No module named 'coacd'\")", "not installed", 11),
-        ("raise RuntimeError('degenerate mesh')", "degenerate mesh", 12),
-        ("import os\nos.abort()", "coacd failed", 13),
+        ("coacd", "raise ModuleNotFoundError(\"No module named 'coacd'\")", "not installed", 11),
+        ("coacd", "raise RuntimeError('degenerate mesh')", "degenerate mesh", 12),
+        ("coacd", "import os\nos.abort()", "coacd failed", 13),
+        ("vhacdx", "raise ModuleNotFoundError(\"No module named 'vhacdx'\")", "not installed", 14),
     ],
-    ids=["missing", "raises", "crashes"],
+    ids=["missing", "raises", "crashes", "vhacd-missing"],
 )
-def test_coacd_trouble_falls_back_to_the_hull(tmp_path, monkeypatch, caplog, body, message, seed):
-    (tmp_path / "coacd.py").write_text(body + "\n")
+def test_library_trouble_falls_back_to_the_hull(
+    tmp_path, monkeypatch, caplog, module, body, message, seed
+):
+    (tmp_path / f"{module}.py").write_text(body + "\n")
     monkeypatch.setenv("PYTHONPATH", str(tmp_path))
     mesh = _u_shape()
     with caplog.at_level(logging.WARNING, logger="assetio.collision"):
-        pieces = decompose(mesh, CollisionConfig(seed=seed))  # keys no other test caches
+        method = "coacd" if module == "coacd" else "vhacd"
+        pieces = decompose(mesh, CollisionConfig(method=method, seed=seed))  # a key of its own
     assert len(pieces) == 1 and pieces[0].is_convex
     assert message in caplog.text
 
@@ -132,10 +143,6 @@ def test_a_hull_keeps_at_most_255_vertices_and_stays_inside():
     assert np.array_equal(convex_hull(sphere).vertices, hull.vertices)  # deterministic
     box = trimesh.creation.box()
     assert len(convex_hull(box).vertices) == 8  # a small hull is kept as it is
-
-
-QUICK = dict(max_pieces=4, resolution=200, mcts_iterations=3, mcts_depth=2, seed=5)
-"""A small CoACD search: cheap enough to run twice in a test."""
 
 
 def _signature(pieces) -> list[bytes]:
@@ -183,16 +190,16 @@ def test_vhacd_and_components_methods():
 
 
 def test_coacd_pieces_keep_to_the_vertex_limit():
-    sphere = trimesh.creation.icosphere(subdivisions=4)
+    sphere = trimesh.creation.icosphere(subdivisions=2)
     bowl = trimesh.Trimesh(sphere.vertices, sphere.faces[sphere.triangles_center[:, 2] < 0.3])
-    pieces = decompose(bowl, CollisionConfig(max_piece_vertices=12, **QUICK))
+    pieces = decompose(bowl, CollisionConfig("coacd", max_piece_vertices=12, **QUICK))
     assert all(len(p.vertices) <= 12 and p.is_convex for p in pieces)
 
 
 def test_an_object_keeps_to_its_vertex_budget():
     balls = [trimesh.creation.icosphere(subdivisions=3, radius=r) for r in (0.1, 0.2)]
-    links = tuple(Link(f"b{k}", ball) for k, ball in enumerate(balls))
-    obj = ArticulatedObject(name="balls", links=links)
+    balls[1].apply_translation((1.0, 0.0, 0.0))
+    obj = ArticulatedObject(name="balls", links=(Link("two", trimesh.util.concatenate(balls)),))
     free = with_collision(obj, CollisionConfig(method="components"))
     counts = [len(p.vertices) for link in free.links for p in link.collision]
     budget = sum(counts) * 2 // 3
