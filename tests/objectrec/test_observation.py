@@ -141,7 +141,7 @@ def test_crease_share_samples_small_parts_more_and_labels_them_alike():
     """A crease share draws more points on buttons and handles, labelled like the rest."""
     from objectrec.data import procedural
 
-    microwave = procedural.generate("Microwave", seed=5)
+    microwave = procedural.generate("Microwave", seed=1, variant="button_panel")
     small = [
         k for k, link in enumerate(microwave.links) if link.label in ("button", "knob", "handle")
     ]

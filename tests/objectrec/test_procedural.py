@@ -288,6 +288,99 @@ def test_helper_links_have_no_mesh_but_a_label():
     assert obj.joint("lid_joint").type is JointType.CONTINUOUS
 
 
+# --- the structures real objects have (issue #32) -----------------------------------
+
+R, P, C = JointType.REVOLUTE, JointType.PRISMATIC, JointType.CONTINUOUS
+
+REAL_STRUCTURES = {
+    ("StorageFurniture", "face_frame"): {("door", R): 1, ("drawer", P): 1},
+    ("StorageFurniture", "face_frame_bank"): {("door", R): 1, ("drawer", P): 4},
+    ("Table", "desk"): {("drawer", P): 1},
+    ("Table", "desk_pedestal"): {("drawer", P): 3},
+    ("Oven", "front_panel"): {("door", R): 1, ("drawer", P): 1, ("knob", C): 2, ("button", P): 2},
+    ("Oven", "backguard"): {("door", R): 1, ("drawer", P): 1, ("knob", C): 2},
+    ("WashingMachine", "front_loader_panel"): {("door", R): 1, ("knob", C): 1, ("button", P): 3},
+    ("WashingMachine", "top_loader_panel"): {("lid", R): 1, ("knob", C): 1, ("button", P): 3},
+    ("Microwave", "keypad_strip"): {("door", R): 1, ("button", P): 6},
+    ("Microwave", "dial_keypad"): {("door", R): 1, ("dial", C): 1, ("button", P): 4},
+    ("Safe", "keypad_knob"): {("door", R): 1, ("button", P): 12, ("knob", C): 1},
+    ("Safe", "keypad_wheel"): {("door", R): 1, ("button", P): 12, ("handle", C): 1},
+    ("Bucket", "strap_bail"): {("handle", R): 1},
+    ("Bucket", "folded_strap"): {("handle", R): 1},
+    ("Suitcase", "top_handle"): {("lid", R): 1, ("handle", R): 1, ("handle", P): 1},
+    ("Suitcase", "side_handle"): {("lid", R): 1, ("handle", R): 1, ("handle", P): 1},
+    ("Toaster", "two_slot"): {("lever", P): 1, ("knob", C): 1, ("button", P): 1},
+    ("Toaster", "four_slot"): {("lever", P): 2, ("knob", C): 2, ("button", P): 1},
+    ("Toaster", "long_slot"): {("lever", P): 1, ("knob", C): 1, ("button", P): 1},
+}
+"""The structural variants added for real PartNet-Mobility structures, with the moving
+parts (label, joint type) each must have at least as many of."""
+
+
+def test_every_real_structure_has_a_held_out_partner_and_only_those_stay_out_of_training():
+    for category in {c for c, _ in REAL_STRUCTURES}:
+        added = {v for c, v in REAL_STRUCTURES if c == category}
+        held = added & set(procedural.HELD_OUT_VARIANTS[category])
+        assert held and added - held, category  # one trains, one is kept for the test
+        assert added - held <= set(procedural.training_variants(category)), category
+
+
+@pytest.mark.parametrize(("category", "variant"), sorted(REAL_STRUCTURES))
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_real_structures_have_their_moving_parts_and_are_valid(category, variant, seed):
+    """Over three more seeds than the catalogue-wide test: the parts are there, every
+    joint's rest lies in its limits, and nothing moving starts inside or opens into
+    the body (beyond DEEP_M)."""
+    obj = procedural.generate(category, seed, variant)
+    assert all(lk.mesh is not None and len(lk.mesh.faces) for lk in obj.links)
+    counts = {}
+    for joint in obj.movable_joints:
+        key = (obj.link(joint.child).label, joint.type)
+        counts[key] = counts.get(key, 0) + 1
+    for key, least in REAL_STRUCTURES[category, variant].items():
+        assert counts.get(key, 0) >= least, (key, counts)
+    _assert_canonical_labelled_and_valid(obj)
+    _assert_parts_clear_the_body(obj)
+
+
+def _body_surface(obj) -> np.ndarray:
+    """(N, 3) points on the body's surface (canonical): boxes have vertices only at corners."""
+    return trimesh.sample.sample_surface(obj.root.mesh, 40_000, seed=0)[0]
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_face_frame_fronts_are_inset_under_an_overhanging_top_over_a_toe_kick(seed):
+    """The doors sit inside the frame (their back behind its front face by the frame's
+    thickness, where an overlay door's back is in front of it), the worktop stands out
+    in front of the frame, and the kick board is recessed behind it."""
+    obj = procedural.generate("StorageFurniture", seed, "face_frame")
+    scale = obj.metadata["scale_m"]
+    p = _body_surface(obj)
+    lo, hi = p.min(axis=0), p.max(axis=0)
+    band = (p[:, 2] > lo[2] + 0.3 * (hi[2] - lo[2])) & (p[:, 2] < lo[2] + 0.7 * (hi[2] - lo[2]))
+    frame = p[band, 1].min()
+    top = p[p[:, 2] > hi[2] - 0.002, 1].min()
+    assert top < frame - 0.01 / scale  # worktops overhang 15-40 mm
+    doors = [lk.name for lk in obj.links if lk.label == "door"]
+    assert doors
+    for door in doors:
+        back = link_meshes(obj)[door].bounds[1][1]
+        assert back > frame + 0.015 / scale, door  # frames are 18-22 mm thick
+    # the kick board, between the two sides that run down to the floor
+    low = p[(p[:, 2] < lo[2] + 0.05 / scale) & (np.abs(p[:, 0]) < 0.1)]
+    assert low[:, 1].min() > frame + 0.04 / scale  # recessed 50-80 mm behind the frame
+
+
+def test_main_dimensions_spread_past_each_category_s_usual_range():
+    """Widths are drawn from the usual range widened by PROPORTION_SPREAD at each end:
+    a safe's (usually 0.35-0.6 m) reach past both ends, and never past the widened ones."""
+    from objectrec.data.procedural.parts import PROPORTION_SPREAD as f
+
+    widths = [procedural.generate("Safe", s, "dial").metadata["size_m"][0] for s in range(150)]
+    assert min(widths) < 0.35 and max(widths) > 0.6
+    assert 0.35 / f - 1e-9 <= min(widths) and max(widths) <= 0.6 * f + 1e-9
+
+
 # --- the simulator ------------------------------------------------------------------
 
 SIM_SPACING_M = 3.0

@@ -26,7 +26,7 @@ import numpy as np
 
 from assetio import ArticulatedObject
 
-from . import appliances, containers, fixtures, furniture, handheld
+from . import appliances, containers, fixtures, furniture, handheld, toaster
 from .parts import Assembly, normalise
 
 __all__ = [
@@ -66,6 +66,7 @@ _REGISTRY: dict[str, tuple[_Generator, tuple[str, ...]]] = {
     "Pen": (handheld.pen, handheld.PEN_VARIANTS),
     "Scissors": (handheld.scissors, handheld.SCISSORS_VARIANTS),
     "Switch": (handheld.switch, handheld.SWITCH_VARIANTS),
+    "Toaster": (toaster.toaster, toaster.TOASTER_VARIANTS),
 }
 
 CATEGORIES: tuple[str, ...] = tuple(_REGISTRY)
@@ -82,14 +83,14 @@ every split (by default a dataset indexes the labels found in its own shards).""
 
 HELD_OUT_VARIANTS: Mapping[str, tuple[str, ...]] = MappingProxyType(
     {
-        "StorageFurniture": ("hutch",),
-        "Table": ("door_pedestal",),
+        "StorageFurniture": ("hutch", "face_frame_bank"),
+        "Table": ("door_pedestal", "desk_pedestal"),
         "Refrigerator": ("french_door",),
         "Dishwasher": ("compact",),
-        "Oven": ("double",),
-        "WashingMachine": ("front_loader_drawer",),
-        "Microwave": ("dial_panel",),
-        "Safe": ("wheel",),
+        "Oven": ("double", "backguard"),
+        "WashingMachine": ("front_loader_drawer", "top_loader_panel"),
+        "Microwave": ("dial_panel", "dial_keypad"),
+        "Safe": ("wheel", "keypad_wheel"),
         "Laptop": ("convertible",),
         "Door": ("glazed",),
         "Window": ("awning",),
@@ -98,14 +99,15 @@ HELD_OUT_VARIANTS: Mapping[str, tuple[str, ...]] = MappingProxyType(
         "Lamp": ("single_arm",),
         "Box": ("jewelry",),
         "TrashCan": ("swing_flap",),
-        "Bucket": ("pail_with_lid",),
+        "Bucket": ("pail_with_lid", "folded_strap"),
         "Kettle": ("gooseneck",),
-        "Suitcase": ("two_wheel",),
+        "Suitcase": ("two_wheel", "side_handle"),
         "KitchenPot": ("dutch_oven",),
         "Bottle": ("flip_cap",),
         "Pen": ("capped_click",),
         "Scissors": ("safety",),
         "Switch": ("double_rocker",),
+        "Toaster": ("long_slot",),
     }
 )
 """Per category, the variants kept out of the training split.

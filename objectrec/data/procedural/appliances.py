@@ -7,6 +7,15 @@ import numpy as np
 from assetio import JointType
 
 from .cabinetry import FrontStyle, carcass, drawer, fill_cell, front_gap, inner_drawer
+from .controls import (
+    button_strip,
+    control_knob,
+    display,
+    face_button,
+    keypad,
+    knob_groups,
+    panel_button,
+)
 from .parts import (
     GLASS,
     PLASTIC,
@@ -22,9 +31,9 @@ from .parts import (
     front_leaf,
     hinge_axis,
     lathe,
-    push_button,
     ring,
     rounded_box,
+    spread,
 )
 
 __all__ = [
@@ -46,10 +55,24 @@ __all__ = [
 
 FRIDGE_VARIANTS = ("top_freezer", "bottom_freezer", "side_by_side", "single_door", "french_door")
 DISHWASHER_VARIANTS = ("two_rack", "three_rack", "compact", "double_drawer")
-OVEN_VARIANTS = ("single", "with_drawer", "double", "range")
-WASHER_VARIANTS = ("front_loader", "front_loader_drawer", "top_loader", "top_loader_window")
-MICROWAVE_VARIANTS = ("button_panel", "dial_panel", "flatbed", "drawer")
-SAFE_VARIANTS = ("dial", "keypad", "dial_drawer", "wheel")
+OVEN_VARIANTS = ("single", "with_drawer", "double", "range", "front_panel", "backguard")
+WASHER_VARIANTS = (
+    "front_loader",
+    "front_loader_drawer",
+    "top_loader",
+    "top_loader_window",
+    "front_loader_panel",
+    "top_loader_panel",
+)
+MICROWAVE_VARIANTS = (
+    "button_panel",
+    "dial_panel",
+    "flatbed",
+    "drawer",
+    "keypad_strip",
+    "dial_keypad",
+)
+SAFE_VARIANTS = ("dial", "keypad", "dial_drawer", "wheel", "keypad_knob", "keypad_wheel")
 
 
 def _style(
@@ -67,27 +90,6 @@ def _style(
     )
 
 
-def control_knob(asm, parent, name, at, radius, label="knob", normal=-Y) -> None:
-    """A continuous knob on a surface at ``at`` whose outward normal is ``normal``."""
-    at, n = np.asarray(at, dtype=float), np.asarray(normal, dtype=float)
-    h = radius * 0.9
-    body = lathe([(0, 0), (radius, 0), (radius * 0.85, h), (0, h)], at, n, sections=20)
-    side = np.cross(n, Z) if abs(n[2]) < 0.9 else X
-    ridge_lo = at + n * h - side * radius * 0.12
-    ridge = box(ridge_lo, at + n * (h + 0.003) + side * radius * 0.12 + np.cross(n, side) * radius)
-    asm.add(name, label, [body, ridge], parent=parent, joint=JointType.CONTINUOUS,
-            pivot=at, axis=n, density=PLASTIC)  # fmt: skip
-
-
-def panel_button(asm, parent, name, centre_xz, y_face, size, travel=0.003) -> None:
-    """A push button in a collar on a front face at ``y = y_face``, pressing in along +Y."""
-    x, z = centre_xz
-    button, collar = push_button((x, y_face, z), -Y, size, travel)
-    asm.parts[parent].meshes += collar
-    asm.add(name, "button", button, parent=parent, joint=JointType.PRISMATIC,
-            pivot=(x, y_face, z), axis=Y, limits=(0.0, travel), density=PLASTIC)  # fmt: skip
-
-
 def _feet(width, depth, h=0.015) -> list:
     return [cylinder((x, y, 0), (x, y, h), 0.02, 10)
             for x in (-width / 2 + 0.05, width / 2 - 0.05)
@@ -100,8 +102,8 @@ def _feet(width, depth, h=0.015) -> list:
 def refrigerator(rng: np.random.Generator, variant: str) -> Assembly:
     """Fridges: 1-2 doors, top or bottom freezer, side-by-side, French doors."""
     wide = variant in ("side_by_side", "french_door")
-    width = rng.uniform(0.8, 0.95) if wide else rng.uniform(0.55, 0.75)
-    depth, height = rng.uniform(0.6, 0.75), rng.uniform(1.5, 1.9)
+    width = spread(rng, 0.8, 0.95) if wide else spread(rng, 0.55, 0.75)
+    depth, height = spread(rng, 0.6, 0.75), spread(rng, 1.5, 1.9)
     style = _style(
         rng,
         max(width, depth, height),
@@ -165,16 +167,16 @@ def dishwasher(rng: np.random.Generator, variant: str) -> Assembly:
     """Dishwashers: a bottom-hinged door over sliding racks, or two drawers."""
     if variant == "compact":
         width, depth, height = (
-            rng.uniform(0.42, 0.55),
-            rng.uniform(0.45, 0.5),
-            rng.uniform(0.43, 0.5),
+            spread(rng, 0.42, 0.55),
+            spread(rng, 0.45, 0.5),
+            spread(rng, 0.43, 0.5),
         )
         kick = 0.02
     else:
         width, depth, height = (
-            rng.uniform(0.45, 0.6),
-            rng.uniform(0.55, 0.62),
-            rng.uniform(0.8, 0.87),
+            spread(rng, 0.45, 0.6),
+            spread(rng, 0.55, 0.62),
+            spread(rng, 0.8, 0.87),
         )
         kick = rng.uniform(0.07, 0.11)
     t = 0.02
@@ -249,7 +251,7 @@ def _glass_door(asm, parent, name, cell, style, hinge="bottom", handle_at="top")
     meshes = [*leaf.meshes, glass]
     if handle_at == "top":
         meshes += bar_handle(((x0 + x1) / 2, yf, z1 - 0.035), -Y, X, 0.75 * (x1 - x0), 0.04, 0.009)
-    else:
+    elif handle_at == "side":
         hx = leaf.free_edge[0] + leaf.inward[0] * 0.035
         meshes += bar_handle((hx, yf, (z0 + z1) / 2), -Y, Z, 0.6 * (z1 - z0), 0.035, 0.008)
     asm.add(name, "door", meshes, parent=parent, joint=JointType.REVOLUTE, pivot=leaf.pivot,
@@ -257,24 +259,48 @@ def _glass_door(asm, parent, name, cell, style, hinge="bottom", handle_at="top")
     return name
 
 
+_OVEN_HEIGHT = {
+    "single": (0.55, 0.62),
+    "with_drawer": (0.75, 0.9),
+    "double": (0.85, 1.0),
+    "range": (0.85, 0.92),
+    "front_panel": (0.85, 0.95),
+    "backguard": (0.85, 0.92),
+}
+_OVEN_ROWS = {
+    "single": [1.0],
+    "with_drawer": [0.22, 0.78],
+    "double": [0.5, 0.5],
+    "range": [0.2, 0.8],
+    "front_panel": [0.2, 0.8],
+    "backguard": [0.2, 0.8],
+}
+_RANGES = ("range", "front_panel", "backguard")
+"""Oven variants that are freestanding cookers: burners on top, a drawer under the oven."""
+
+
 def oven(rng: np.random.Generator, variant: str) -> Assembly:
-    """Ovens: bottom-hinged glass doors, continuous knobs, optional drawer or cooktop."""
-    width, depth = rng.uniform(0.5, 0.76), rng.uniform(0.55, 0.65)
-    height = {"single": (0.55, 0.62), "with_drawer": (0.75, 0.9), "double": (0.85, 1.0),
-              "range": (0.85, 0.92)}[variant]  # fmt: skip
-    height = rng.uniform(*height)
+    """Ovens: bottom-hinged glass doors, continuous knobs, optional drawer or cooktop.
+
+    ``front_panel`` groups the knobs left and right of a display and a button
+    row, as most cookers do; ``backguard`` puts a row of knobs on a panel
+    rising behind the cooktop.
+    """
+    width, depth = spread(rng, 0.5, 0.76), spread(rng, 0.55, 0.65)
+    height = spread(rng, *_OVEN_HEIGHT[variant])
     strip = rng.uniform(0.08, 0.12)
-    zb = 0.02 if variant in ("range", "with_drawer") else 0.0
-    rows = {"single": [1.0], "with_drawer": [0.22, 0.78], "double": [0.5, 0.5],
-            "range": [0.2, 0.8]}[variant]  # fmt: skip
+    if variant == "backguard":
+        strip = 0.03  # a cooktop slab; the controls stand behind it
+    zb = 0.02 if variant in ("with_drawer", *_RANGES) else 0.0
     h = height - strip
-    body = carcass(-width / 2, width / 2, -depth / 2, depth / 2, zb, h, 0.03, [1.0], [rows], 0.03)
+    body = carcass(-width / 2, width / 2, -depth / 2, depth / 2, zb, h, 0.03, [1.0],
+                   [_OVEN_ROWS[variant]], 0.03)  # fmt: skip
     panel = box((-width / 2, -depth / 2, h), (width / 2, depth / 2, height))
     asm = Assembly()
     meshes = [*body.meshes, panel]
     if zb:
         meshes += _feet(width, depth, zb)
-    if variant == "range":  # burners on the cooktop
+    if variant in _RANGES:  # burners on the cooktop
         for x in (-width / 4, width / 4):
             for y in (-depth / 5, depth / 5):
                 meshes.append(
@@ -283,25 +309,76 @@ def oven(rng: np.random.Generator, variant: str) -> Assembly:
     asm.add("body", "body", meshes, density=SHEET)
     style = _style(rng, max(width, depth, height), rng.uniform(0.035, 0.05), 0.4, door=(80, 90))
     cells = body.cells[0]
-    doors = cells[1:] if variant in ("with_drawer", "range") else cells
+    doors = cells[1:] if len(cells) == 2 and variant != "double" else cells
     for k, cell in enumerate(doors):
         _glass_door(asm, "body", f"door_{k}", cell, style)
-    if variant in ("with_drawer", "range"):
+    if doors is not cells:
         fill_cell(asm, "body", "drawer", cells[0], "drawer", style, rng)
-    n = int(rng.integers(2, 6))
     r = rng.uniform(0.014, 0.022)
-    for k in range(n):
-        x = -width / 2 + width * (k + 0.5) / n
-        control_knob(asm, "body", f"knob_{k}", (x, -depth / 2, h + strip / 2), r)
+    if variant == "front_panel":
+        _cooker_panel(rng, asm, width, -depth / 2, h + strip / 2, strip, r)
+    elif variant == "backguard":
+        _backguard(rng, asm, width, depth, height, r)
+    else:
+        n = int(rng.integers(2, 6))
+        for k in range(n):
+            x = -width / 2 + width * (k + 0.5) / n
+            control_knob(asm, "body", f"knob_{k}", (x, -depth / 2, h + strip / 2), r)
     return asm
+
+
+def _knob_counts(rng, span: float, r: float, groups: int) -> list[int]:
+    """Knobs per group that fit ``span`` m of panel at a pitch of at least 2.6 ``r``."""
+    most = int(np.clip(span / groups // (2.6 * r), 1, 3 if groups == 2 else 6))
+    k = int(rng.integers(max(1, most - 1), most + 1))
+    return [k] * groups
+
+
+def _cooker_panel(rng, asm, width, y_face, zc, strip, r) -> None:
+    """Knobs left and right of a display with a row of buttons under it."""
+    middle = min(rng.uniform(0.12, 0.22), 0.45 * width)
+    x0, x1 = -width / 2 + 0.03, width / 2 - 0.03
+    span = x1 - x0 - middle
+    counts = _knob_counts(rng, span, r, 2)
+    knob_groups(asm, "body", "knob", x0, x1, zc, y_face, counts, r, middle=middle)
+    m0, m1 = -middle / 2 + 0.01, middle / 2 - 0.01
+    top = zc + strip / 2 - 0.012
+    asm.parts["body"].meshes += display(m0, m1, zc + 0.004, min(top, zc + 0.03), y_face)
+    n = int(rng.integers(2, 5))
+    button_strip(asm, "body", "button", m0, m1, zc - 0.018, y_face, n,
+                 (min(0.018, 0.7 * (m1 - m0) / n), 0.01))  # fmt: skip
+
+
+def _backguard(rng, asm, width, depth, height, r) -> None:
+    """A panel rising at the back of the cooktop with a row of knobs on its front."""
+    bg_d, bg_h = rng.uniform(0.05, 0.08), rng.uniform(0.1, 0.18)
+    y_face = depth / 2 - bg_d
+    asm.parts["body"].meshes.append(
+        box((-width / 2, y_face, height), (width / 2, depth / 2, height + bg_h))
+    )
+    zc = height + bg_h / 2
+    x0, x1 = -width / 2 + 0.03, width / 2 - 0.03
+    if rng.random() < 0.5:  # a clock between two groups
+        middle = min(rng.uniform(0.1, 0.16), 0.4 * width)
+        counts = _knob_counts(rng, x1 - x0 - middle, r, 2)
+        knob_groups(asm, "body", "knob", x0, x1, zc, y_face, counts, r, middle=middle)
+        asm.parts["body"].meshes += display(-middle / 2 + 0.01, middle / 2 - 0.01, zc - 0.015,
+                                            zc + 0.015, y_face)  # fmt: skip
+    else:
+        counts = _knob_counts(rng, x1 - x0, r, 1)
+        knob_groups(asm, "body", "knob", x0, x1, zc, y_face, counts, r)
 
 
 # --- WashingMachine ------------------------------------------------------------------
 
 
 def washing_machine(rng: np.random.Generator, variant: str) -> Assembly:
-    """Washers: front loaders with a round door, top loaders with a lid; knobs."""
-    width, depth, height = rng.uniform(0.55, 0.62), rng.uniform(0.5, 0.65), rng.uniform(0.82, 0.9)
+    """Washers: front loaders with a round door, top loaders with a lid; knobs.
+
+    The ``_panel`` variants have a real control panel: a program dial beside a
+    display over a strip of buttons (and a small knob or two).
+    """
+    width, depth, height = spread(rng, 0.55, 0.62), spread(rng, 0.5, 0.65), spread(rng, 0.82, 0.9)
     if variant.startswith("top"):
         return _top_loader(rng, variant, width, depth, height)
     strip = rng.uniform(0.1, 0.15) / height
@@ -347,12 +424,35 @@ def washing_machine(rng: np.random.Generator, variant: str) -> Assembly:
             pivot=(side * R, yb - tr, zc), axis=hinge_axis(u, -Y),
             limits=(0.0, float(np.radians(rng.uniform(90, 120)))), density=GLASS)  # fmt: skip
     zs = height - strip * height / 2
+    if variant == "front_loader_panel":
+        cell = body.cells[1][1]
+        _washer_panel(rng, asm, cell.fx0 + 0.01, cell.fx1 - 0.01, zs, strip * height, yf)
+        return asm
     control_knob(asm, "body", "program_knob", (width / 2 - 0.12, yf, zs), rng.uniform(0.025, 0.035))
     for k in range(int(rng.integers(1, 5))):
         panel_button(
             asm, "body", f"button_{k}", (width / 2 - 0.2 - 0.03 * k, zs), yf, (0.018, 0.012)
         )
     return asm
+
+
+def _washer_panel(rng, asm, x0, x1, zc, strip_h, y_face) -> None:
+    """Program dial at one end, a display beside it over a strip of 3-6 buttons."""
+    r = min(rng.uniform(0.025, 0.035), strip_h / 2 - 0.012)
+    left = rng.random() < 0.5
+    xd = x0 + r + 0.01 if left else x1 - r - 0.01
+    control_knob(asm, "body", "program_knob", (xd, y_face, zc), r)
+    a, b = (xd + r + 0.02, x1) if left else (x0, xd - r - 0.02)
+    if rng.random() < 0.5 and b - a > 0.16:  # a small temperature or spin knob at the far end
+        rs = min(0.015, strip_h / 4)
+        xs = b - rs - 0.005 if left else a + rs + 0.005
+        control_knob(asm, "body", "option_knob", (xs, y_face, zc), rs)
+        a, b = (a, xs - rs - 0.015) if left else (xs + rs + 0.015, b)
+    asm.parts["body"].meshes += display(a, b, zc + 0.004, zc + min(0.03, strip_h / 2 - 0.008),
+                                        y_face)  # fmt: skip
+    n = int(rng.integers(3, 7))
+    size = (min(0.018, 0.7 * (b - a) / n), min(0.01, strip_h / 5))
+    button_strip(asm, "body", "button", a, b, zc - 0.018, y_face, n, size)
 
 
 def _top_loader(rng, variant, width, depth, height) -> Assembly:
@@ -404,6 +504,18 @@ def _top_loader(rng, variant, width, depth, height) -> Assembly:
             limits=(0.0, float(np.radians(rng.uniform(75, 88)))), density=PLASTIC)  # fmt: skip
     # dials on the console's top, clear of the lid at any angle
     yk = (yc + y1) / 2
+    if variant == "top_loader_panel":  # a dial, a display and a strip of buttons
+        zt = height + console_h
+        r = min(rng.uniform(0.02, 0.03), console_d / 2 - 0.012)
+        control_knob(asm, "body", "program_knob", (x0 + 0.1, yk, zt), r, normal=Z)
+        a, b = x0 + 0.1 + r + 0.03, x1 - 0.06
+        asm.parts["body"].meshes.append(box((a, yk, zt), (b, y1 - 0.012, zt + 0.003)))
+        n = int(rng.integers(3, 7))
+        bw = min(0.018, 0.7 * (b - a) / n)
+        for k in range(n):
+            at = (a + (b - a) * (k + 0.5) / n, yc + 0.02, zt)
+            face_button(asm, "body", f"button_{k}", at, Z, (bw, 0.012))
+        return asm
     for k, x in enumerate(np.linspace(x0 + 0.1, x1 - 0.1, int(rng.integers(1, 4)))):
         r = min(rng.uniform(0.02, 0.03), console_d / 2 - 0.012)
         control_knob(asm, "body", f"knob_{k}", (x, yk, height + console_h), r, normal=Z)
@@ -414,8 +526,13 @@ def _top_loader(rng, variant, width, depth, height) -> Assembly:
 
 
 def microwave(rng: np.random.Generator, variant: str) -> Assembly:
-    """Microwaves: side-hinged door (or a drawer), turntable, buttons or dials."""
-    width, depth, height = rng.uniform(0.45, 0.6), rng.uniform(0.35, 0.45), rng.uniform(0.26, 0.35)
+    """Microwaves: side-hinged door (or a drawer), turntable, buttons or dials.
+
+    ``keypad_strip`` and ``dial_keypad`` have the panel most microwaves have: a
+    display, a number keypad and function keys (under a dial), and a large
+    door-release button instead of a handle on the door.
+    """
+    width, depth, height = spread(rng, 0.45, 0.6), spread(rng, 0.35, 0.45), spread(rng, 0.26, 0.35)
     panel = rng.uniform(0.22, 0.3)
     t = 0.015
     body = carcass(-width / 2, width / 2, -depth / 2, depth / 2, 0.01, height, t,
@@ -427,11 +544,14 @@ def microwave(rng: np.random.Generator, variant: str) -> Assembly:
     asm.add("body", "body", meshes, density=SHEET)
     cavity = body.cells[0][0]
     style = _style(rng, max(width, depth, height), rng.uniform(0.02, 0.035), 0.18)
+    released = variant in ("keypad_strip", "dial_keypad")
     if variant == "drawer":
         fill_cell(asm, "body", "drawer", cavity, "drawer", style, rng)
     else:
-        _glass_door(asm, "body", "door", cavity, style, hinge="left", handle_at="side")
-    if variant in ("button_panel", "dial_panel"):
+        handle = "none" if released else "side"
+        _glass_door(asm, "body", "door", cavity, style, hinge="left", handle_at=handle)
+    turntable = variant in ("button_panel", "dial_panel") or (released and rng.random() < 0.7)
+    if turntable:
         r = min(cavity.x1 - cavity.x0, cavity.y_back - cavity.y_front) * 0.45
         c = ((cavity.x0 + cavity.x1) / 2, (cavity.y_front + cavity.y_back) / 2)
         asm.parts["body"].meshes.append(cylinder((*c, cavity.z0), (*c, cavity.z0 + 0.01), 0.02, 12))
@@ -441,7 +561,9 @@ def microwave(rng: np.random.Generator, variant: str) -> Assembly:
     cell = body.cells[1][0]
     yf = cell.y_front - 0.012
     px = (cell.fx0 + cell.fx1) / 2
-    if variant == "dial_panel":
+    if released:
+        _microwave_panel(rng, asm, cell, yf, dial=variant == "dial_keypad")
+    elif variant == "dial_panel":
         for k, z in enumerate(np.linspace(cell.z1 - 0.06, cell.z0 + 0.06, 2)):
             control_knob(asm, "body", f"dial_{k}", (px, yf, z), rng.uniform(0.018, 0.025), "dial")
     else:
@@ -457,6 +579,30 @@ def microwave(rng: np.random.Generator, variant: str) -> Assembly:
     return asm
 
 
+def _microwave_panel(rng, asm, cell, y_face, dial: bool) -> None:
+    """Top to bottom: a display (or a dial), a keypad, function keys, the door release."""
+    x0, x1, z0, z1 = cell.fx0 + 0.01, cell.fx1 - 0.01, cell.z0 + 0.01, cell.z1 - 0.01
+    xc, pw = (x0 + x1) / 2, x1 - x0
+    release_h = 0.022
+    asm_z = z0 + release_h / 2 + 0.01
+    panel_button(asm, "body", "door_release", (xc, asm_z), y_face, (0.7 * pw, release_h), 0.005)
+    top = z1
+    if dial:
+        r = min(rng.uniform(0.018, 0.025), 0.3 * pw)
+        control_knob(asm, "body", "dial", (xc, y_face, top - r - 0.005), r, "dial")
+        top -= 2 * r + 0.02
+    else:
+        asm.parts["body"].meshes += display(x0 + 0.005, x1 - 0.005, top - 0.03, top - 0.005, y_face)
+        top -= 0.04
+    room = top - (asm_z + release_h / 2 + 0.045)  # keep a row of function keys free
+    rows, cols = int(np.clip(room // 0.018, 1, 2 if dial else 4)), 3
+    pitch = min(0.026, pw / cols, room / (rows + 0.5))
+    bottom = keypad(asm, "body", "key", xc, top - pitch / 2, y_face, rows, cols, 0.65 * pitch,
+                    pitch)  # fmt: skip
+    zf = (bottom - pitch / 2 + asm_z + release_h / 2) / 2
+    button_strip(asm, "body", "function", x0, x1, zf, y_face, 2, (0.35 * pw, 0.012))
+
+
 # --- Safe --------------------------------------------------------------------------
 
 
@@ -470,8 +616,11 @@ def _lever(asm, parent, name, at, length, pointing) -> None:
 
 
 def safe(rng: np.random.Generator, variant: str) -> Assembly:
-    """Safes: a thick door with a continuous dial, a lever or wheel, or a keypad."""
-    width, depth, height = rng.uniform(0.35, 0.6), rng.uniform(0.35, 0.55), rng.uniform(0.3, 0.9)
+    """Safes: a thick door with a continuous dial, a lever or wheel, or a keypad.
+
+    ``keypad_knob`` is the digital safe: a keypad over a round knob handle.
+    """
+    width, depth, height = spread(rng, 0.35, 0.6), spread(rng, 0.35, 0.55), spread(rng, 0.3, 0.9)
     wall = rng.uniform(0.035, 0.06)
     body = carcass(-width / 2, width / 2, -depth / 2, depth / 2, 0.0, height, wall, [1.0], [[1.0]],
                    wall)  # fmt: skip
@@ -490,18 +639,15 @@ def safe(rng: np.random.Generator, variant: str) -> Assembly:
     xc = (cell.fx0 + cell.fx1) / 2
     to_free_edge = -leaf.inward
     hd = cell.fz1 - cell.fz0  # door height: dial, keys and handle are sized to fit it
-    if variant == "keypad":
-        for i in range(4):
-            for j in range(3):
-                x = xc + (j - 1) * 0.022 + to_free_edge[0] * 0.02
-                panel_button(
-                    asm, "door", f"key_{i}_{j}", (x, zc + 0.075 - i * 0.022), yf, (0.016, 0.016)
-                )
+    if variant.startswith("keypad"):  # 4 x 3 keys in the door's upper part
+        pitch = min(0.022, 0.11 * hd)
+        x = xc + to_free_edge[0] * 0.02
+        keypad(asm, "door", "key", x, zc + 0.075 * pitch / 0.022, yf, 4, 3, 0.73 * pitch, pitch)
     else:
         r_dial = min(rng.uniform(0.03, 0.045), 0.12 * hd)
         control_knob(asm, "door", "dial", (xc, yf, zc + 0.25 * hd), r_dial, "dial")
     handle_at = (xc, yf, zc - 0.2 * hd)
-    if variant == "wheel":
+    if variant in ("wheel", "keypad_wheel"):
         at, spoke = np.asarray(handle_at), min(0.09, 0.2 * hd)
         spokes = [cylinder(at, at - Y * 0.05, 0.02, 16)]
         for a in np.linspace(0, 2 * np.pi, 4, endpoint=False):
@@ -512,6 +658,9 @@ def safe(rng: np.random.Generator, variant: str) -> Assembly:
             )
         asm.add("wheel", "handle", spokes, parent="door", joint=JointType.CONTINUOUS, pivot=at,
                 axis=-Y, density=STEEL)  # fmt: skip
+    elif variant == "keypad_knob":
+        r = min(rng.uniform(0.03, 0.045), 0.12 * hd)
+        control_knob(asm, "door", "knob", handle_at, r)
     else:
         _lever(asm, "door", "lever", handle_at, rng.uniform(0.08, 0.12), to_free_edge)
     if variant == "dial_drawer":

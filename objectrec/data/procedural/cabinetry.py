@@ -34,9 +34,11 @@ __all__ = [
     "FrontStyle",
     "carcass",
     "drawer",
+    "face_frame",
     "fill_cell",
     "hinged_front",
     "inner_drawer",
+    "inset_drawer",
     "random_style",
 ]
 
@@ -338,3 +340,53 @@ def inner_drawer(asm, parent, name, cell: Cell, style: FrontStyle) -> list:
     return [
         box((cell.x0, y0, cell.z0 + h + 0.004), (cell.x1, cell.y_back, cell.z0 + h + 0.004 + t))
     ]
+
+
+def face_frame(body: Carcass, x0, x1, z0, z1, yf, ft, reveal) -> tuple[list, list]:
+    """Stiles and rails ``ft`` thick on the front plane ``yf`` of ``body``, one opening per cell.
+
+    The frame covers x0..x1, z0..z1 (the carcass's front) in front of ``yf``;
+    each cell's opening is its clear opening shrunk by ``reveal`` on every
+    side, so every panel behind is hidden. Returns (meshes, openings), with
+    ``openings[c][r]`` = (x0, x1, z0, z1) of cell ``body.cells[c][r]``.
+    """
+    openings = [
+        [(c.x0 + reveal, c.x1 - reveal, c.z0 + reveal, c.z1 - reveal) for c in column]
+        for column in body.cells
+    ]
+    y0 = yf - ft
+    edges = [x0, *[x for column in openings for x in column[0][:2]], x1]
+    meshes = [box((a, y0, z0), (b, yf, z1)) for a, b in zip(edges[::2], edges[1::2], strict=True)]
+    for column in openings:
+        ox0, ox1 = column[0][:2]
+        rails = [z0, *[z for opening in column for z in opening[2:]], z1]
+        meshes += [
+            box((ox0, y0, a), (ox1, yf, b)) for a, b in zip(rails[::2], rails[1::2], strict=True)
+        ]
+    return meshes, openings
+
+
+def inset_drawer(asm, parent, name, cell: Cell, opening, yf, style: FrontStyle) -> None:
+    """A drawer whose front sits inside a face-frame ``opening``, flush with the frame.
+
+    The front is ``style.thickness`` (the frame's) deep in front of ``yf``;
+    the box behind it is narrower than the opening, so it slides out through it.
+    """
+    ox0, ox1, oz0, oz1 = opening
+    g, c = style.gap, 0.004
+    depth = (cell.y_back - 0.01) - yf
+    top = oz1 - max(0.01, 0.15 * (oz1 - oz0))
+    meshes = open_box(ox0 + c, ox1 - c, yf, yf + depth, oz0 + c, top)
+    rect = (ox0 + g, ox1 - g, oz0 + g, oz1 - g)
+    meshes += _front_with_handle(rect, yf, style, horizontal=True)
+    asm.add(
+        name,
+        "drawer",
+        meshes,
+        parent=parent,
+        joint=JointType.PRISMATIC,
+        pivot=((ox0 + ox1) / 2, yf, (oz0 + oz1) / 2),
+        axis=-Y,
+        limits=(0.0, style.drawer_frac * depth),
+        density=WOOD,
+    )

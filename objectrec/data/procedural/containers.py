@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import trimesh
 
 from assetio import JointType
 from assetio.transforms import axis_angle, make_transform
@@ -23,6 +24,7 @@ from .parts import (
     open_box,
     ring,
     rounded_box,
+    spread,
 )
 
 __all__ = [
@@ -42,9 +44,9 @@ __all__ = [
 
 BOX_VARIANTS = ("hinged_lid", "chest", "cardboard", "jewelry")
 TRASH_VARIANTS = ("flip_lid", "pedal", "swing_flap", "sliding_lid")
-BUCKET_VARIANTS = ("round", "square", "pail_with_lid")
+BUCKET_VARIANTS = ("round", "square", "pail_with_lid", "strap_bail", "folded_strap")
 KETTLE_VARIANTS = ("electric", "stovetop", "gooseneck")
-SUITCASE_VARIANTS = ("hardshell", "two_wheel", "briefcase")
+SUITCASE_VARIANTS = ("hardshell", "two_wheel", "briefcase", "top_handle", "side_handle")
 POT_VARIANTS = ("stockpot", "saucepan", "dutch_oven", "pressure_cooker")
 
 
@@ -61,9 +63,9 @@ def _back_lid(asm, parent, name, x0, x1, y0, y1, z, t, top, label="lid", extra=(
 def storage_box(rng: np.random.Generator, variant: str) -> Assembly:
     """Boxes: a hinged lid, a chest, cardboard flaps, a jewellery box with a drawer."""
     small = variant == "jewelry"
-    w = rng.uniform(0.15, 0.3) if small else rng.uniform(0.3, 0.9)
-    d = w * rng.uniform(0.5, 0.9)
-    h = w * rng.uniform(0.35, 0.7)
+    w = spread(rng, 0.15, 0.3) if small else spread(rng, 0.3, 0.9)
+    d = w * spread(rng, 0.5, 0.9)
+    h = w * spread(rng, 0.35, 0.7)
     t = rng.uniform(0.005, 0.01) if variant == "cardboard" else rng.uniform(0.01, 0.02)
     g = rng.uniform(0.002, 0.004)
     asm = Assembly()
@@ -132,8 +134,8 @@ def storage_box(rng: np.random.Generator, variant: str) -> Assembly:
 def trash_can(rng: np.random.Generator, variant: str) -> Assembly:
     """Bins: flip lid, pedal bin (lid + pedal), swinging flap, sliding lid."""
     round_body = rng.random() < 0.5
-    r = rng.uniform(0.12, 0.2)
-    h = rng.uniform(0.3, 0.7)
+    r = spread(rng, 0.12, 0.2)
+    h = spread(rng, 0.3, 0.7)
     t = rng.uniform(0.004, 0.01)
     asm = Assembly()
     if round_body:
@@ -220,12 +222,35 @@ def _arc_handle(r, z_e, n=10, wire=0.004) -> list:
     return out
 
 
+def _strip(p0, p1, width: float, thick: float) -> trimesh.Trimesh:
+    """A flat bar from ``p0`` to ``p1`` in the XZ plane, ``width`` along Y, ``thick`` across."""
+    p0, p1 = np.asarray(p0, dtype=float), np.asarray(p1, dtype=float)
+    d = (p1 - p0) / np.linalg.norm(p1 - p0)
+    T = make_transform(np.column_stack([d, Y, np.cross(d, Y)]), (p0 + p1) / 2)
+    return trimesh.creation.box((float(np.linalg.norm(p1 - p0)) + thick, width, thick), T)
+
+
+def _strap_handle(r, z_e, width, thick, n=12) -> list:
+    """A moulded plastic bail: a flat strap over the top and a round grip in its middle."""
+    pts = [(r * np.cos(a), 0.0, z_e + r * np.sin(a)) for a in np.linspace(0, np.pi, n + 1)]
+    out = [_strip(pts[k], pts[k + 1], width, thick) for k in range(n)]
+    out.append(cylinder((-0.06, 0, z_e + r), (0.06, 0, z_e + r), 0.014, 16))
+    return out
+
+
 def bucket(rng: np.random.Generator, variant: str) -> Assembly:
-    """Buckets with a bail handle on ears; square pails; a pail with a lid."""
-    rb, rt = rng.uniform(0.09, 0.14), rng.uniform(0.13, 0.18)
-    h, t = rng.uniform(0.2, 0.35), rng.uniform(0.003, 0.006)
+    """Buckets with a bail handle on ears; square pails; a pail with a lid.
+
+    ``strap_bail`` has the flat moulded strap and round grip of a plastic
+    bucket; ``folded_strap`` rests with it folded down to one side.
+    """
+    rb, rt = spread(rng, 0.09, 0.14), spread(rng, 0.13, 0.18)
+    rb = min(rb, rt)  # never wider at the foot than at the rim
+    h, t = spread(rng, 0.2, 0.35), rng.uniform(0.003, 0.006)
+    strap = variant in ("strap_bail", "folded_strap")
+    square = variant == "square"
     asm = Assembly()
-    if variant == "square":
+    if square:
         body = open_box(-rt, rt, -rt, rt, 0.0, h, t)
         half = rt
     else:
@@ -234,13 +259,19 @@ def bucket(rng: np.random.Generator, variant: str) -> Assembly:
         ]
         half = rt
     z_e = h - rng.uniform(0.02, 0.04)
-    ears = [cylinder((s * half, 0, z_e), (s * (half + 0.012), 0, z_e), 0.01, 10) for s in (-1, 1)]
+    ear = 0.024 if strap else 0.012
+    ears = [cylinder((s * half, 0, z_e), (s * (half + ear), 0, z_e), 0.01, 10) for s in (-1, 1)]
     asm.add("body", "body", [*body, *ears], density=PLASTIC)
     R = half + 0.018
     # a square pail's corners stop the bail earlier than a round rim does
-    top = float(np.radians(rng.uniform(45, 50) if variant == "square" else rng.uniform(80, 100)))
+    top = float(np.radians(rng.uniform(45, 50) if square else rng.uniform(80, 100)))
     bail, limits = _arc_handle(R, z_e), (-top, top)
-    if variant == "pail_with_lid":  # the bail rests folded down to one side, clear of the lid
+    if strap:  # the wide grip would catch the rim past level: it stops short of it
+        R += 0.012  # on longer ears: the strap's width turns downwards as it folds
+        top = float(np.radians(rng.uniform(65, 80)))
+        limits = (-top, top)
+        bail = _strap_handle(R, z_e, rng.uniform(0.012, 0.02), rng.uniform(0.003, 0.005))
+    if variant in ("pail_with_lid", "folded_strap"):  # resting folded down to one side
         fold = make_transform(translation=(0, 0, z_e)) @ make_transform(axis_angle(X, top))
         fold = fold @ make_transform(translation=(0, 0, -z_e))
         bail, limits = [m.apply_transform(fold) for m in bail], (-2 * top, 0.0)
@@ -351,7 +382,10 @@ def suitcase(rng: np.random.Generator, variant: str) -> Assembly:
     """Upright cases: telescoping handle (two stages), a clamshell lid, wheels; briefcases."""
     if variant == "briefcase":
         return _briefcase(rng)
-    w, d, h = rng.uniform(0.35, 0.5), rng.uniform(0.2, 0.3), rng.uniform(0.5, 0.75)
+    base = variant
+    if variant in ("top_handle", "side_handle"):  # a carry handle on either kind of case
+        base = "hardshell" if rng.random() < 0.5 else "two_wheel"
+    w, d, h = spread(rng, 0.35, 0.5), spread(rng, 0.2, 0.3), spread(rng, 0.5, 0.75)
     zb = 0.07  # wheel height
     wall = 0.006
     back = _open_front(-w / 2, w / 2, 0.0, d / 2, zb, h, wall)  # opening faces -Y
@@ -361,7 +395,7 @@ def suitcase(rng: np.random.Generator, variant: str) -> Assembly:
     xs = (-w * 0.3, w * 0.3)
     yt = d / 2 + s / 2 + 0.003
     housing = [m for x in xs for m in _tube(x, yt, zb + 0.05, h, s, tw)]
-    feet = [] if variant == "hardshell" else [
+    feet = [] if base == "hardshell" else [
         box((x - 0.02, 0.005, zb - 0.035), (x + 0.02, 0.045, zb)) for x in xs]  # fmt: skip
     asm.add("body", "body", [*back, *housing, *feet], density=PLASTIC)
     # the front shell: an open box facing +Y, hinged at its left back edge
@@ -390,7 +424,7 @@ def suitcase(rng: np.random.Generator, variant: str) -> Assembly:
         box((x - s2 / 2, yt - s2 / 2, zb + 0.07), (x + s2 / 2, yt + s2 / 2, h + 0.02)) for x in xs
     ]
     grip = rounded_box((xs[0] - s, yt - 0.014, h + 0.02), (xs[1] + s, yt + 0.014, h + 0.05), 0.008)
-    if variant == "hardshell":
+    if base == "hardshell":
         asm.add("handle_stage_2", "handle", [*rods, grip], parent="handle_stage_1",
                 joint=JointType.PRISMATIC, axis=Z, limits=(0.0, float(L * rng.uniform(0.6, 0.85))),
                 density=METAL)  # fmt: skip
@@ -409,7 +443,37 @@ def suitcase(rng: np.random.Generator, variant: str) -> Assembly:
             wheel = cylinder((x - 0.012, c[1], c[2]), (x + 0.012, c[1], c[2]), 0.033, 16)
             asm.add(f"wheel_{k}", "wheel", wheel, parent="body", joint=JointType.CONTINUOUS,
                     pivot=c, axis=X, density=PLASTIC)  # fmt: skip
+    length = rng.uniform(0.1, 0.14)
+    if variant == "top_handle":  # on the top of the back shell, lying towards the front
+        centre = (0.0, d / 2 - 0.03, h)
+        _carry_handle(asm, "body", "carry_handle", centre, X, -Y, Z, length, 0.035)
+    elif variant == "side_handle":  # on the side of the back shell, hanging down
+        length = min(length, 0.35 * d)
+        _carry_handle(asm, "body", "carry_handle", (w / 2, d / 4, (zb + h) / 2), Y, -Z, X, length,
+                      0.035)  # fmt: skip
     return asm
+
+
+def _carry_handle(asm, parent, name, centre, along, u, normal, length, reach) -> None:
+    """A folding carry handle on a surface: two lugs (fixed to ``parent``) and a grip
+    whose arms lie flat along ``u`` at rest and lift about the lugs' line towards ``normal``."""
+    c, a, u, n = (np.asarray(v, dtype=float) for v in (centre, along, u, normal))
+    lift = 0.014  # the pivot line's height over the surface
+    lugs = []
+    for s in (-1, 1):
+        e = c + a * s * length / 2
+        lugs.append(box(e - a * 0.008 - u * 0.008, e + a * 0.008 + u * 0.008 + n * (lift + 0.006)))
+    asm.parts[parent].meshes += lugs
+    pivot = c + n * lift
+    grip = [cylinder(pivot + u * reach - a * length / 2, pivot + u * reach + a * length / 2,
+                     0.009, 14)]  # fmt: skip
+    for s in (-1, 1):
+        e = pivot + a * s * (length / 2 - 0.014)
+        grip.append(
+            box(e - a * 0.003 - n * 0.004 + u * 0.006, e + a * 0.003 + n * 0.004 + u * reach)
+        )
+    asm.add(name, "handle", grip, parent=parent, joint=JointType.REVOLUTE, pivot=pivot,
+            axis=hinge_axis(u, n), limits=(0.0, float(np.pi / 2)), density=PLASTIC)  # fmt: skip
 
 
 def _open_front(x0, x1, y0, y1, z0, z1, t) -> list:

@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 
-from .cabinetry import carcass, fill_cell, random_style
-from .parts import WOOD, Assembly, box, cylinder, rounded_box
+from .cabinetry import carcass, face_frame, fill_cell, hinged_front, inset_drawer, random_style
+from .parts import WOOD, Assembly, box, cylinder, rounded_box, spread
 
 __all__ = ["STORAGE_VARIANTS", "TABLE_VARIANTS", "storage_furniture", "table"]
 
@@ -16,9 +18,11 @@ STORAGE_VARIANTS = (
     "sideboard",
     "wardrobe",
     "hutch",
+    "face_frame_bank",
     "mixed",
+    "face_frame",
 )
-TABLE_VARIANTS = ("apron", "pedestal", "door_pedestal", "side_table")
+TABLE_VARIANTS = ("apron", "pedestal", "door_pedestal", "side_table", "desk", "desk_pedestal")
 BASE_UNIT_VARIANTS = ("door_cabinet", "doors_over_drawers", "sideboard")
 """StorageFurniture variants that are sometimes kitchen base units (deep, no top panel)."""
 
@@ -160,8 +164,10 @@ _STORAGE_SIZE = {  # width, depth, height ranges (m)
 
 def storage_furniture(rng: np.random.Generator, variant: str) -> Assembly:
     """Cabinets, chests, sideboards and wardrobes of doors, drawers and shelves."""
+    if variant.startswith("face_frame"):
+        return _face_frame_cabinet(rng, variant)
     (w0, w1), (d0, d1), (h0, h1) = _STORAGE_SIZE[variant]
-    width, depth, height = rng.uniform(w0, w1), rng.uniform(d0, d1), rng.uniform(h0, h1)
+    width, depth, height = spread(rng, w0, w1), spread(rng, d0, d1), spread(rng, h0, h1)
     # a kitchen base unit, as most of PartNet-Mobility's cabinets are: deep, counter
     # height, waiting for its worktop (no top panel: the inside shows from above)
     base_unit = variant in BASE_UNIT_VARIANTS and rng.random() < 0.4
@@ -186,6 +192,83 @@ def storage_furniture(rng: np.random.Generator, variant: str) -> Assembly:
     return asm
 
 
+def _face_frame_layout(rng, variant: str, width: float, inner_h: float):
+    """Columns, rows and kinds of a face-frame base unit, drawers about 10-16 cm tall.
+
+    ``face_frame``: every column a drawer over a door (a pair in a wide single
+    column); ``face_frame_bank``: a bank of 3-4 drawers, shallow at the top,
+    beside a drawer over a door.
+    """
+    drawer = float(np.clip(rng.uniform(0.1, 0.16) / inner_h, 0.12, 0.3))
+    if variant == "face_frame":
+        ncol = 1 if width < 0.75 else int(rng.integers(1, 3))
+        if ncol == 2:
+            doors = ["door_left", "door_right"]
+        else:
+            doors = ["door_pair" if width > 0.6 else str(rng.choice(["door_left", "door_right"]))]
+        return [1 / ncol] * ncol, [[1 - drawer, drawer]] * ncol, [[d, "drawer"] for d in doors]
+    n = int(rng.integers(3, 5))
+    bank = np.linspace(1.4, 0.8, n)  # bottom to top: the deep drawers below
+    bank = list(bank / bank.sum())
+    split = rng.uniform(0.4, 0.55)
+    if rng.random() < 0.5:  # the bank on the left
+        return (
+            [split, 1 - split],
+            [bank, [1 - drawer, drawer]],
+            [["drawer"] * n, ["door_right", "drawer"]],
+        )
+    return (
+        [1 - split, split],
+        [[1 - drawer, drawer], bank],
+        [["door_left", "drawer"], ["drawer"] * n],
+    )
+
+
+def _face_frame_cabinet(rng, variant: str) -> Assembly:
+    """A kitchen or vanity base unit as built in the Americas: a face frame of stiles and
+    rails over the carcass, doors and drawers inset in it flush with the frame, a
+    recessed toe-kick plinth and a worktop overhanging the front and sides."""
+    width = spread(rng, 0.45, 1.2) if variant == "face_frame" else spread(rng, 0.75, 1.3)
+    depth, height = spread(rng, 0.5, 0.62), spread(rng, 0.8, 0.92)
+    style = random_style(rng, max(width, depth, height))
+    ft, fw = rng.uniform(0.018, 0.022), rng.uniform(0.035, 0.06)  # frame thickness, stile width
+    style = replace(style, thickness=ft, bevel=0.0, gap=min(style.gap, 0.2 * fw))
+    kick_h, kick_d = rng.uniform(0.08, 0.12), rng.uniform(0.05, 0.08)
+    tt, over, side = rng.uniform(0.02, 0.04), rng.uniform(0.015, 0.04), rng.uniform(0.0, 0.02)
+    t = rng.uniform(0.016, 0.02)
+    x0, x1, yf, yb = -width / 2, width / 2, -depth / 2 + ft, depth / 2
+    zt = height - tt
+    cols, rows, kinds = _face_frame_layout(rng, variant, width, zt - kick_h - 2 * t)
+    body = carcass(x0, x1, yf, yb, kick_h, zt, t, cols, rows)
+    frame, openings = face_frame(body, x0, x1, kick_h, zt, yf, ft, (fw - t) / 2)
+    worktop = rounded_box((x0 - side, -depth / 2 - over, zt), (x1 + side, yb, height), 0.004)
+    kick = [
+        box((x0, yf, 0.0), (x0 + t, yb, kick_h)),  # the sides run down to the floor
+        box((x1 - t, yf, 0.0), (x1, yb, kick_h)),
+        box((x0 + t, yf + kick_d, 0.0), (x1 - t, yb, kick_h)),  # the recessed kick board
+    ]
+    asm = Assembly()
+    asm.add("body", "body", [*body.meshes, *frame, *kick, worktop], density=WOOD)
+    g = style.gap
+    for c, column in enumerate(body.cells):
+        for r, cell in enumerate(column):
+            name, (ox0, ox1, oz0, oz1) = f"c{c}r{r}", openings[c][r]
+            if kinds[c][r] == "drawer":
+                inset_drawer(asm, "body", name, cell, openings[c][r], yf, style)
+                continue
+            rect = (ox0 + g, ox1 - g, oz0 + g, oz1 - g)
+            if kinds[c][r] == "door_pair":
+                xm = (ox0 + ox1) / 2
+                left, right = (rect[0], xm - g / 2, *rect[2:]), (xm + g / 2, *rect[1:])
+                hinged_front(asm, "body", f"{name}_l", left, yf, "left", style)
+                hinged_front(asm, "body", f"{name}_r", right, yf, "right", style)
+            else:
+                hinge = "left" if kinds[c][r] == "door_left" else "right"
+                hinged_front(asm, "body", name, rect, yf, hinge, style)
+            asm.parts["body"].meshes += fill_cell(asm, "body", name, cell, "shelves", style, rng)
+    return asm
+
+
 def _apron(rng, asm, x0, x1, yf, yb, z0, z1, n_drawers: int, style) -> list:
     """A drawer housing under a table top: a shallow carcass, ``n_drawers`` openings."""
     n_cells = max(n_drawers, 1)
@@ -200,10 +283,12 @@ def _apron(rng, asm, x0, x1, yf, yb, z0, z1, n_drawers: int, style) -> list:
 
 def table(rng: np.random.Generator, variant: str) -> Assembly:
     """Tables and desks: a top on legs or pedestals, 0-4 drawers, optional doors."""
+    if variant.startswith("desk"):
+        return _desk(rng, variant)
     small = variant == "side_table"
-    width = rng.uniform(0.4, 0.65) if small else rng.uniform(0.9, 1.8)
-    depth = rng.uniform(0.35, 0.5) if small else rng.uniform(0.5, 0.85)
-    height = rng.uniform(0.5, 0.7) if small else rng.uniform(0.7, 0.77)
+    width = spread(rng, 0.4, 0.65) if small else spread(rng, 0.9, 1.8)
+    depth = spread(rng, 0.35, 0.5) if small else spread(rng, 0.5, 0.85)
+    height = spread(rng, 0.5, 0.7) if small else rng.uniform(0.7, 0.77)
     tt, over = rng.uniform(0.02, 0.045), rng.uniform(0.0, 0.05)
     style = random_style(rng, max(width, depth, height), handles=("bar", "knob", "tab"))
     leg = rng.uniform(0.035, 0.06)
@@ -252,5 +337,45 @@ def table(rng: np.random.Generator, variant: str) -> Assembly:
             fixed += _apron(rng, asm, gx0, gx1, y0 + front, y1, zt - apron_h * 0.8, zt, 1, style)
         else:  # a back rail
             fixed.append(box((gx0, y1 - 0.02, zt - apron_h), (gx1, y1, zt)))
+    asm.parts["body"].meshes = fixed
+    return asm
+
+
+def _desk(rng, variant: str) -> Assembly:
+    """A panel-end desk: two side panels and a modesty panel under a top that overhangs
+    the front, a row of 1-3 drawers hung under the top between the panels.
+
+    ``desk_pedestal`` stands a pedestal of 2-3 drawers under one end of that row.
+    """
+    width, depth = spread(rng, 0.8, 1.6), spread(rng, 0.45, 0.75)
+    height = rng.uniform(0.72, 0.77)
+    style = random_style(rng, max(width, depth, height), handles=("bar", "knob", "tab", "recess"))
+    tt, over, side = rng.uniform(0.02, 0.04), rng.uniform(0.02, 0.06), rng.uniform(0.0, 0.03)
+    pt = rng.uniform(0.018, 0.04)  # end panel thickness
+    x0, x1 = -width / 2 + side, width / 2 - side
+    y0, y1 = -depth / 2 + over, depth / 2
+    zt = height - tt
+    top = rounded_box((-width / 2, -depth / 2, zt), (width / 2, depth / 2, height), 0.005)
+    ends = [box((x0, y0, 0.0), (x0 + pt, y1, zt)), box((x1 - pt, y0, 0.0), (x1, y1, zt))]
+    apron_h = rng.uniform(0.1, 0.16)
+    modesty = box((x0 + pt, y1 - 0.02, zt * rng.uniform(0.3, 0.5)), (x1 - pt, y1, zt - apron_h))
+    asm = Assembly()
+    asm.add("body", "body", [top], density=WOOD)
+    fixed = [top, *ends, modesty]
+    front = style.gap + style.thickness  # drawer fronts flush with the panels' fronts
+    least = int(np.ceil((x1 - x0 - 2 * pt) / 0.75))  # no drawer wider than 0.75 m
+    n = int(rng.integers(least, max(least, 3) + 1))
+    fixed += _apron(rng, asm, x0 + pt, x1 - pt, y0 + front, y1 - 0.02, zt - apron_h, zt, n, style)
+    if variant == "desk_pedestal":
+        pw = min(rng.uniform(0.36, 0.46), 0.4 * (x1 - x0))
+        left = rng.random() < 0.5
+        px0, px1 = (x0 + pt, x0 + pt + pw) if left else (x1 - pt - pw, x1 - pt)
+        k = int(rng.integers(2, 4))
+        ped = carcass(
+            px0, px1, y0 + front, y1 - 0.02, 0.0, zt - apron_h, 0.018, [1.0], [[1 / k] * k]
+        )
+        fixed += ped.meshes
+        for r, cell in enumerate(ped.cells[0]):
+            fixed += fill_cell(asm, "body", f"ped_{r}", cell, "drawer", style, rng)
     asm.parts["body"].meshes = fixed
     return asm

@@ -39,6 +39,7 @@ __all__ = [
     "recessed_front",
     "ring",
     "rounded_box",
+    "spread",
     "tab_pull",
 ]
 
@@ -53,6 +54,19 @@ PLASTIC = 1100.0
 GLASS = 2500.0
 SHEET = 900.0
 """kg/m^3 of an appliance wall modelled as a solid slab (sheet metal + foam)."""
+
+
+PROPORTION_SPREAD = 1.25
+"""How much wider than a category's usual range its main dimensions are drawn: a
+size whose usual range is [lo, hi] m is drawn from [lo / 1.25, hi * 1.25], each
+dimension on its own, so an aspect ratio reaches 1.25² = 1.56 times past its
+usual extremes (a squat oven, a tall narrow cabinet) and no real object is
+outside the training distribution by its proportions alone."""
+
+
+def spread(rng: np.random.Generator, lo: float, hi: float) -> float:
+    """A size drawn from ``[lo, hi]`` widened by :data:`PROPORTION_SPREAD` (one draw)."""
+    return float(rng.uniform(lo / PROPORTION_SPREAD, hi * PROPORTION_SPREAD))
 
 
 # --- primitives -------------------------------------------------------------
