@@ -70,7 +70,7 @@ def test_drives_settle_at_their_targets(driven, scene_objects):
 
 
 def test_undriven_joints_stay_at_rest(driven):
-    # damping only, zero stiffness: the object stays where it is put
+    # the stage's own drives (target 0, assetio.physics gains) hold the rest state
     for obj_id, joint in [("cabinet", "door_right_hinge"), ("cabinet", "drawer_0_slide")]:
         assert abs(driven.q[J.format(obj_id, joint)]) < 1e-3
 
