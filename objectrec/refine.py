@@ -373,7 +373,10 @@ def _samples(mesh: trimesh.Trimesh, count: int, seed: int) -> np.ndarray:
 
 def _join(meshes: list[trimesh.Trimesh]) -> trimesh.Trimesh:
     """The meshes as one, vertices and faces stacked (``trimesh.util.concatenate``'s
-    geometry without its copies of every cached and visual property)."""
+    geometry without its copies of every cached and visual property); one mesh is
+    itself, its cached areas and normals kept for the next joint that samples it."""
+    if len(meshes) == 1:
+        return meshes[0]
     offsets = np.cumsum([0] + [len(m.vertices) for m in meshes[:-1]])
     vertices = np.concatenate([np.asarray(m.vertices, dtype=np.float64) for m in meshes])
     faces = np.concatenate([np.asarray(m.faces) + o for m, o in zip(meshes, offsets, strict=True)])
