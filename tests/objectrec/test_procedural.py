@@ -386,32 +386,6 @@ def test_main_dimensions_spread_past_each_category_s_usual_range():
 SIM_SPACING_M = 3.0
 """Metres between neighbouring objects in the one stage that holds every category."""
 
-DRIVE_HZ = 5.0
-"""Natural frequency of the position drive on each driven joint; gains follow from the
-moving subtree's inertia about (or mass along) the axis, so light and heavy parts settle
-alike."""
-
-MIN_INERTIA = (2e-3, 0.2)
-"""Floor of the effective inertia (kg m^2, revolute) and mass (kg, prismatic) the gains
-are sized for: a gram-weight lever needs a drive stronger than its own inertia calls for."""
-
-
-def _effective_inertia(obj, joint) -> float:
-    """The moving subtree's moment of inertia about ``joint``'s axis (its mass, if prismatic)."""
-    poses = forward_kinematics(obj)
-    frame = poses[joint.parent] @ joint.origin
-    pivot, axis = frame[:3, 3], frame[:3, :3] @ joint.axis
-    total = 0.0
-    for name in _subtree(obj, joint.child):
-        props = obj.link(name).mass_properties
-        if joint.type is JointType.PRISMATIC:
-            total += props.mass
-            continue
-        R, t = poses[name][:3, :3], poses[name][:3, 3]
-        a, r = R.T @ axis, R @ props.com + t - pivot
-        total += float(a @ props.inertia @ a) + props.mass * float(r @ r - (r @ axis) ** 2)
-    return max(total, MIN_INERTIA[joint.type is JointType.PRISMATIC])
-
 
 def _main_joint(obj):
     """The movable joint that moves the most mass: the door, lid or drawer of the object."""
@@ -445,26 +419,23 @@ def test_every_category_exports_to_usd_and_a_driven_joint_moves_in_newton(tmp_pa
             target = 0.6 * (upper if abs(upper) >= abs(lower) else lower)
         else:
             target = 1.0
-        inertia, omega = _effective_inertia(obj, joint), 2 * np.pi * DRIVE_HZ
         name = safe_names([j.name for j in obj.joints], reserved={"root"})[joint.name]
         path = f"/World/Objects/o{k}_{category}/joints/{name}"
-        drives[path] = (category, joint, target, (inertia * omega**2, 2 * inertia * omega))
+        drives[path] = (category, joint, target)
     usd = write_usd(placed, tmp_path / "categories.usda")
 
     stage = load_newton(usd)
     assert len(stage.bodies) == sum(len(p.object.links) for p in placed)
     assert set(drives) <= set(stage.joints)
 
+    # the drives as written (assetio.physics: gains from each joint's effective inertia)
     result = drive_newton(
-        usd,
-        {path: target for path, (_, _, target, _) in drives.items()},
-        {path: gains for path, (_, _, _, gains) in drives.items()},
-        seconds=1.0,
+        usd, {path: target for path, (_, _, target) in drives.items()}, seconds=1.0
     )
     assert result.finite
     for p in placed:
         assert result.body_drift[f"/World/Objects/{p.id}/{p.object.root.name}"] < 1e-6, p.id
-    for path, (category, joint, target, _) in drives.items():
+    for path, (category, joint, target) in drives.items():
         q = result.q[path]
         assert abs(q - target) < 0.2 * abs(target), (category, joint.name, q, target)
         if joint.type.limited:
