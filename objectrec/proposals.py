@@ -24,11 +24,12 @@ reconstructor's result (the network is untouched):
    threshold) and how round it is.
 3. :func:`merge_proposals`: each proposal against the result's links (IoU
    over the samples, labelled by the result's own labelled points). One the
-   result also sees (IoU >= :attr:`ProposalConfig.match_iou`) raises that
-   link's confidence (noisy-or with the proposal's score); one lying on a
-   movable link moves with it and is left alone; one the result partly sees
-   is left alone too (no duplicate). One only the base holds becomes a new
-   link, carved from the base's own faces, if its motion passes
+   result also sees (IoU >= :attr:`ProposalConfig.match_iou`, or a movable
+   link at least half of which lies inside it: a fragment of it) raises that
+   link's confidence (noisy-or with the proposal's score); one lying mostly
+   on a movable link moves with it and is left alone. One lying mostly on
+   the base becomes a new link, carved from the base's own faces (a door's
+   mask spilling onto it keeps its share), if its motion passes
    :func:`objectrec.refine.sweep` against the object at rest (a knob turning
    half a turn, a button pressed in): every state within
    :class:`~objectrec.refine.RefineConfig`'s tolerance.
@@ -106,9 +107,6 @@ class ProposalConfig:
     """Samples a bump holds at least."""
     match_iou: float = 0.3
     """A link whose samples overlap a proposal's this much (IoU) is the same part."""
-    seen_share: float = 0.25
-    """A proposal whose samples movable links hold more than this share of is
-    not added (the result sees part of it; a second link would duplicate it)."""
     turn: float = math.pi
     """A knob must turn this far (either way) to be added."""
     seed: int = 0
@@ -339,9 +337,9 @@ def merge_proposals(
     """``obj`` (at rest the same surface as ``mesh``, in its frame) with the
     proposals merged in (see the module doc), each reported in
     ``metadata["proposals"]`` with a verdict: ``matched`` (its link's
-    confidence raised), ``on_part`` (it lies on a movable link), ``seen``
-    (movable links hold part of it), ``no_faces``, ``immobile`` (its motion
-    penetrates the object), or ``added`` (the new link's name in ``link``)."""
+    confidence raised), ``on_part`` (it lies mostly on a movable link),
+    ``no_faces``, ``immobile`` (its motion penetrates the object), or
+    ``added`` (the new link's name in ``link``)."""
     cfg = cfg or ProposalConfig()
     rcfg = RefineConfig()
     tol = rcfg.tolerance * surface.size
@@ -372,7 +370,12 @@ def merge_proposals(
             on = owner == j
             ious.append(0.0 if j == root else float((inside & on).sum() / (inside | on).sum()))
         best = int(np.argmax(ious))
-        if ious[best] >= cfg.match_iou:
+        sizes = np.bincount(owner, minlength=len(links))
+        within = held / np.maximum(sizes, 1)  # each link's share lying in the proposal
+        within[root] = 0.0
+        if ious[best] < cfg.match_iou and within.max() >= 0.5:
+            best = int(np.argmax(within))  # the result sees it, as a fragment
+        if ious[best] >= cfg.match_iou or within[best] >= 0.5:
             name = links[best].name
             c = float(confidence.get(name, 0.0))
             confidence[name] = 1.0 - (1.0 - c) * (1.0 - prop.score)
@@ -381,9 +384,6 @@ def merge_proposals(
         host = int(np.argmax(held))
         if host != root:
             report.update(verdict="on_part", link=links[host].name)
-            continue
-        if 1.0 - held[root] / len(prop.members) > cfg.seen_share:
-            report["verdict"] = "seen"
             continue
         part_faces, pose = _carve(links[root], poses[links[root].name], surface, tree, prop, cfg)
         if part_faces is None:
