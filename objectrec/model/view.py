@@ -66,7 +66,8 @@ def clean(mesh: trimesh.Trimesh, cells: int = 96) -> tuple[trimesh.Trimesh, Clea
     before = len(view.vertices)
     view.merge_vertices()
     duplicates = before - len(view.vertices)
-    area = view.area_faces
+    t = np.asarray(view.vertices)[np.asarray(view.faces)]
+    area = np.linalg.norm(np.cross(t[:, 1] - t[:, 0], t[:, 2] - t[:, 0]), axis=1) / 2  # no hashing
     keep = area > 1e-12 * max(float(area.sum()), 1e-300)
     zero = int((~keep).sum())
     if zero:
@@ -83,7 +84,7 @@ def _edge_pairs(faces: np.ndarray, vertices: int) -> tuple[np.ndarray, int]:
     (40x faster than sorting rows; trimesh's ``face_adjacency`` sorts again)."""
     edges = np.sort(np.asarray(faces, dtype=np.int64)[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2), axis=1)
     keys = edges[:, 0] * vertices + edges[:, 1]
-    order = np.argsort(keys, kind="stable")
+    order = np.argsort(keys)  # not stable: which face of a pair comes first does not matter
     keys = keys[order]
     starts = np.flatnonzero(np.r_[True, keys[1:] != keys[:-1]])
     counts = np.diff(np.r_[starts, len(keys)])
