@@ -158,6 +158,21 @@ def test_a_knob_the_result_also_sees_raises_its_confidence(knob_cabinet):
     assert len(out.links) == 2
 
 
+def test_a_fragment_of_the_knob_the_result_found_is_the_knob(knob_cabinet):
+    """A link lying inside the proposal (the network saw a piece of the knob)
+    is the same part: its confidence rises and no second link is added."""
+
+    def tip(c):  # the knob's front cap only
+        radial = np.linalg.norm((c - KNOB_AT)[:, [0, 2]], axis=1)
+        return (radial < 0.015) & (c[:, 1] < -0.25 - 2.5 * CELL)
+
+    obj = _two_links(knob_cabinet, tip)
+    out = propose(obj, knob_cabinet)
+    (report,) = out.metadata[PROPOSALS_KEY]
+    assert (report["verdict"], report["link"]) == ("matched", "door")
+    assert len(out.links) == 2
+
+
 def test_a_knob_on_a_movable_part_moves_with_it(knob_cabinet):
     """A knob on a door (a door's knob handle) is left on the door."""
     obj = _two_links(knob_cabinet, lambda c: c[:, 1] < -0.24)  # the whole front
