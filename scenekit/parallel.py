@@ -1,17 +1,16 @@
 """The objects of one scene on every core: a spawned pool, the build's own process one of them.
 
-:func:`run_all` is ``[local(item) for item in items]`` spread over
-``workers`` processes: the calling process takes items from the same queue
-as ``workers - 1`` spawned ones (:func:`objectrec.workers.process_pool`),
-so its reconstructor, already made, is not idle, and only the others have
-to start. Each spawned worker runs ``initializer(*initargs)`` once (a
-build's reconstructor arrives there, once per process) and then
-``remote(item)`` per item. Results come back in the order of ``items``; ``done(k, result)`` is
-called in the calling thread as each finishes.
+:func:`run_all` is ``[local(item) for item in items]`` spread over this
+process and a pool of spawned ones (:func:`objectrec.workers.process_pool`,
+started by the caller, so that its workers start up while this process gets
+ready): this process takes items from the same queue as the workers, so its
+own reconstructor is not idle. A worker runs ``remote(item)`` per item.
+Results come back in the order of ``items``; ``done(k, result)`` is called in
+the calling thread as each finishes.
 
 A worker that dies (its pool broken) hands its items back to the calling
 process, with a warning; any other error raised by an item is raised here
-once every started item has finished.
+once every started item has finished; an interrupt (a signal, Ctrl-C) at once.
 """
 
 from __future__ import annotations
@@ -21,11 +20,9 @@ import queue
 import threading
 from collections import deque
 from collections.abc import Callable, Sequence
-from concurrent.futures import FIRST_COMPLETED, wait
+from concurrent.futures import FIRST_COMPLETED, Executor, wait
 from concurrent.futures.process import BrokenProcessPool
 from typing import Any, TypeVar
-
-from objectrec.workers import process_pool
 
 __all__ = ["run_all"]
 
@@ -39,23 +36,20 @@ def run_all(
     items: Sequence[T],
     local: Callable[[T], R],
     remote: Callable[[T], R],
-    workers: int,
-    initializer: Callable[..., None],
-    initargs: tuple = (),
+    pool: tuple[Executor, int] | None,
     done: Callable[[int, R], None] = lambda _k, _r: None,
 ) -> list[R]:
-    """``[local(x) for x in items]``, on ``workers`` processes (see the module doc).
-
-    ``remote`` and ``initializer`` must be module-level functions and
-    ``initargs`` and the items picklable (they are sent to spawned processes).
-    """
-    workers = max(1, min(workers, len(items)))
+    """``[local(x) for x in items]``, here and on ``pool`` (an executor and its
+    worker count; None: all here). ``remote`` must be a module-level function
+    and the items picklable (they are sent to spawned processes). The caller
+    starts and shuts down the pool."""
     results: list[Any] = [None] * len(items)
-    if workers == 1:
+    if pool is None or len(items) < 2:
         for k, item in enumerate(items):
             results[k] = local(item)
             done(k, results[k])
         return results
+    executor, size = pool
     todo = deque(range(len(items)))
     lock = threading.Lock()
     finished: queue.Queue[tuple[int, Any, BaseException | None]] = queue.Queue()
@@ -68,9 +62,8 @@ def run_all(
         with lock:
             todo.appendleft(k)
 
-    pool = process_pool(workers - 1, initializer, initargs)
     feeder = threading.Thread(
-        target=_feed, args=(pool, workers - 1, items, remote, take, give_back, finished)
+        target=_feed, args=(executor, size, items, remote, take, give_back, finished), daemon=True
     )
     feeder.start()
     errors: list[BaseException] = []
@@ -87,13 +80,14 @@ def run_all(
             results[k] = result
             done(k, result)
 
+    interrupted = True  # until the loop ends by itself: then the workers' items are waited for
     try:
         while not errors:
             k = take()
             if k is not None:
                 try:
                     results[k] = local(items[k])
-                except BaseException as e:  # raised below, once the workers' items are in
+                except Exception as e:  # raised below, once the workers' items are in
                     errors.append(e)
                     break
                 done(k, results[k])
@@ -105,11 +99,12 @@ def run_all(
                 with lock:
                     if not todo:  # else a broken pool gave items back
                         break
+        interrupted = False
     finally:
         with lock:
             todo.clear()  # nothing new is started once an error is raised
-        feeder.join()
-        pool.shutdown(cancel_futures=True)
+        if not interrupted:
+            feeder.join()
     drain(block=False)
     if errors:
         raise errors[0]

@@ -37,6 +37,7 @@ import logging
 import os
 import time
 from collections.abc import Callable, Iterator, Mapping
+from concurrent.futures import Executor
 from contextlib import contextmanager
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
@@ -188,12 +189,13 @@ def build_scene(
     check_output(out, scene_dir=scene.root, force=force)
     if reconstructor is None and all(obj.articulated is False for obj in scene.objects):
         reconstructor = get_reconstructor("rigid")  # nothing to reconstruct: no network to load
-    reconstructor = reconstructor or get_reconstructor(
-        options.reconstructor, options.device, options.reconstructor_options
-    )
-    meshes = {obj.id: load_object_mesh(scene, k) for k, obj in enumerate(scene.objects)}
-
-    built = _build_objects(scene, meshes, reconstructor, options, progress)
+    with _object_pool(len(scene.objects), reconstructor, options) as pool:
+        # the workers start as this process loads its reconstructor and the meshes
+        reconstructor = reconstructor or get_reconstructor(
+            options.reconstructor, options.device, options.reconstructor_options
+        )
+        meshes = {obj.id: load_object_mesh(scene, k) for k, obj in enumerate(scene.objects)}
+        built = _build_objects(scene, meshes, reconstructor, options, progress, pool)
     placed = [p for p, _ in built]
     reports = [r for _, r in built]
 
@@ -231,21 +233,14 @@ def _build_objects(
     reconstructor: Reconstructor,
     options: BuildOptions,
     progress: Progress,
+    pool: tuple[Executor, int] | None,
 ) -> list[tuple[Placed, ObjectReport]]:
-    """Every object of ``scene`` built, in order, on ``options.workers`` processes,
-    each given a copy of ``reconstructor`` (pickled) once. What an object's build
-    warns about is logged here, as it comes back."""
+    """Every object of ``scene`` built, in order, here and in ``pool`` (see
+    :func:`_object_pool`). What an object's build warns about is logged here,
+    as it comes back."""
     from .parallel import run_all
 
     items = [(obj, meshes[obj.id], scene.path(obj.mesh), options) for obj in scene.objects]
-    workers = min(options.workers or os.cpu_count() or 1, len(items))
-    if workers > 1 and not _picklable(reconstructor):
-        log.warning(
-            "reconstructor %r cannot be sent to worker processes: objects built one by one",
-            reconstructor.name,
-        )
-        workers = 1
-
     here: set[str] = set()
 
     def local(item: tuple) -> tuple[Placed, ObjectReport]:
@@ -264,18 +259,60 @@ def _build_objects(
             log.warning("%s: %s", placed.id, warning)
 
     with _one_thread():
-        return run_all(items, local, _build_remote, workers, _start_worker, (reconstructor,), done)
+        return run_all(items, local, _build_remote, pool, done)
+
+
+@contextmanager
+def _object_pool(
+    count: int, reconstructor: Reconstructor | None, options: BuildOptions
+) -> Iterator[tuple[Executor, int] | None]:
+    """(a pool, its size) of the ``options.workers - 1`` processes that build
+    objects beside this one, started at once; None for a build all here.
+
+    Each worker gets ``reconstructor`` (pickled) or, when None, makes the one
+    that this process makes from ``options`` (once per worker:
+    :func:`~scenekit.reconstructors.get_reconstructor`).
+    """
+    from objectrec.workers import process_pool
+
+    size = min(options.workers or os.cpu_count() or 1, count) - 1
+    if size > 0 and reconstructor is not None and not _picklable(reconstructor):
+        log.warning(
+            "reconstructor %r cannot be sent to worker processes: objects built one by one",
+            reconstructor.name,
+        )
+        size = 0
+    if size <= 0:
+        yield None
+        return
+    made = reconstructor or (options.reconstructor, options.device,
+                             dict(options.reconstructor_options))  # fmt: skip
+    pool = process_pool(size, _start_worker, (made,))
+    try:
+        for _ in range(size):
+            pool.submit(_ready)  # each submit starts a worker (spawned on demand)
+        yield pool, size
+    except BaseException:  # bad input, a signal: the workers' work is not wanted
+        for process in list(getattr(pool, "_processes", {}).values()):
+            process.terminate()
+        pool.shutdown(wait=False, cancel_futures=True)
+        raise
+    pool.shutdown(cancel_futures=True)
 
 
 _WORKER: dict[str, Reconstructor] = {}
 """A build worker's reconstructor (:func:`_start_worker`)."""
 
 
-def _start_worker(reconstructor: Reconstructor) -> None:
+def _start_worker(made: Reconstructor | tuple) -> None:
     from objectrec.workers import share_cores
 
-    _WORKER["reconstructor"] = reconstructor
-    share_cores(1)
+    _WORKER["reconstructor"] = made if not isinstance(made, tuple) else get_reconstructor(*made)
+    share_cores(1)  # after the reconstructor, which may set torch's threads
+
+
+def _ready() -> None:
+    """A worker's first task: nothing, so that it starts before there is work."""
 
 
 def _build_remote(item: tuple) -> tuple[Placed, ObjectReport]:

@@ -139,7 +139,8 @@ def test_cli_build_exit_codes(scene_path, tmp_path, monkeypatch, capsys):
     import scenekit.pipeline
 
     monkeypatch.setattr(scenekit.pipeline, "get_reconstructor", lambda *a: FailingReconstructor())
-    args = ["build", scene_path, "--no-collision-decomposition", "-o"]
+    # --workers 1: a worker would make its own reconstructor, not the patched one
+    args = ["build", scene_path, "--no-collision-decomposition", "--workers", "1", "-o"]
     assert main([*args, str(tmp_path / "a")]) == EXIT_PARTIAL
     assert "cab, lap" in capsys.readouterr().err
     assert main([*args, str(tmp_path / "b"), "--allow-partial"]) == EXIT_OK
@@ -306,6 +307,7 @@ def test_cli_build_shows_the_refinement_warning(scene_path, tmp_path, monkeypatc
         scenekit.pipeline, "get_reconstructor", lambda *a: RefinedLookupReconstructor()
     )
     args = ["build", scene_path, "--no-collision-decomposition", "-o", str(tmp_path / "out")]
+    args += ["--workers", "1"]  # a worker would make its own reconstructor, not the patched one
     with caplog.at_level(logging.WARNING):
         assert main(args) == EXIT_OK  # a warning, not a failure
     logged = [r.getMessage() for r in caplog.records if r.name == "scenekit.pipeline"]
