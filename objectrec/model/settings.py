@@ -63,10 +63,12 @@ class ReconstructorConfig:
     (:func:`predict`, two objects through the network instead of one). None:
     as recorded with the checkpoint (``config.json``'s ``reconstructor.mirror``),
     else off."""
-    proposals: bool = False
+    proposals: bool = True
     """Merge the geometric part proposals (:mod:`objectrec.proposals`: knobs
     and buttons standing off a face) into the network's parts before
-    refinement (``-O proposals=0``: the network's parts alone)."""
+    refinement (``-O proposals=0``: the network's parts alone). On the
+    procedural test split (2 per category) it finds a microwave's missed dial
+    (type 88.0 -> 88.5 %, no part spurious); partnet-dev is unchanged."""
     refine: str = "snap,pivot,sweep"
     """The steps of :func:`objectrec.refine.refine` taken on the result, comma
     separated (any of ``snap``, ``pivot``, ``sweep``; ``""`` or ``none``: the

@@ -25,6 +25,7 @@ from objectrec.model.predict import (
 )
 from objectrec.model.reconstructor import MonoArtReconstructor
 from objectrec.model.settings import ReconstructorConfig
+from objectrec.proposals import PROPOSALS_KEY
 from objectrec.protocol import (
     CLEANING_KEY,
     CONFIDENCE_KEY,
@@ -105,6 +106,7 @@ def test_structure_in_the_input_frame(random_net, cabinet):
         CONFIDENCE_KEY,
         POINT_LABELS_KEY,
         PREDICTED_CATEGORY_KEY,
+        PROPOSALS_KEY,
         REFINEMENT_KEY,
     }
     conf = obj.metadata["confidence"]
