@@ -4,7 +4,7 @@ The folder is ``io/`` in the repository and installs as ``assetio``: a
 top-level package named ``io`` would shadow Python's standard library.
 """
 
-from .collision import CollisionConfig, decompose, with_collision
+from .collision import CollisionConfig, CollisionError, decompose, with_collision
 from .errors import AssetError, FormatError, ModelError, PoseError
 from .kinematics import articulate, forward_kinematics, joint_axes, link_meshes
 from .model import DEFAULT_DENSITY, ArticulatedObject, Inertial, Joint, JointType, Link
@@ -16,6 +16,7 @@ __all__ = [
     "ArticulatedObject",
     "AssetError",
     "CollisionConfig",
+    "CollisionError",
     "FormatError",
     "Inertial",
     "Joint",

@@ -1,17 +1,34 @@
-"""Write placed articulated objects as one UsdPhysics stage.
+"""Write placed articulated objects as per-object USD assets and one scene stage.
 
-Layout (see DESIGN.md, "The USD stage")::
+Layout (see docs/usd.md; DESIGN.md, "The USD stage")::
 
-    /World                      defaultPrim
-    /World/PhysicsScene         gravity -Z 9.81
-    /World/Ground               plane collider (optional)
-    /World/Objects/<id>         Xform: translate + orient; ArticulationRootAPI
+    objects/<id>/<id>.usda      one object, its own asset (build_asset):
+      /<id>                     defaultPrim; Xform at the asset's origin; ArticulationRootAPI
         <link>                  Xform: RigidBodyAPI, MassAPI (mass, CoM, inertia)
             visual              Mesh with display colour
             collision_<k>       Mesh, CollisionAPI + MeshCollisionAPI convexHull, guide
         joints/<name>           Revolute/Prismatic/FixedJoint, body0 = parent; DriveAPI,
                                 NewtonJointAPI friction/armature (assetio.physics)
-        joints/root             FixedJoint world -> root link (fixed-base objects)
+        joints/root             FixedJoint world -> root link at the asset's origin
+                                (fixed-base objects)
+
+    scene.usda                  every object placed (write_usd):
+      /World                    defaultPrim
+      /World/PhysicsScene       gravity -Z 9.81
+      /World/Ground             plane collider (optional)
+      /World/Objects/<id>       references @objects/<id>/<id>.usda@; translate + orient;
+        joints/root             over: localPos0/localRot0 = the object's pose
+
+An asset has no PhysicsScene and no ground, and the stage metadata of every
+stage (+Z up, metres, kilograms). The object's pose is authored on the
+referencing prim, so the asset itself stays at its own origin and can be
+spawned anywhere. A fixed-base object's weld to the world is part of its
+asset (Isaac Lab's ``fix_root_link`` finds it and enables or disables it); its
+world-side frame (``localPos0``/``localRot0``, in world coordinates since
+body0 is the world) is the asset's origin there, and ``scene.usda`` overrides
+it with the object's pose: whoever places the asset elsewhere sets the same
+two attributes to where it put it. The asset's joint friction is computed
+for the object's orientation in its scene (gravity in the object frame).
 
 Links are siblings, each placed at its rest pose relative to the object Xform.
 UsdPhysics joints turn or slide along one axis of their joint frame; we use
@@ -50,7 +67,7 @@ from .physics import MUJOCO_FRICTION_SOLIMP, JointDynamics, joint_dynamics
 from .placement import Placed
 from .transforms import quat_wxyz, rotation_to
 
-__all__ = ["UsdOptions", "build_stage", "write_usd"]
+__all__ = ["UsdOptions", "asset_path", "build_asset", "write_usd"]
 
 _RESERVED = {"joints", "visual"}
 
@@ -193,12 +210,10 @@ def _author_joint(
     solimp.Set(Vt.DoubleArray(MUJOCO_FRICTION_SOLIMP))
 
 
-def _author_object(stage: Usd.Stage, root: Sdf.Path, placed: Placed, gravity: float) -> None:
+def _author_object(stage: Usd.Stage, path: Sdf.Path, placed: Placed, gravity: float) -> None:
+    """The object at ``path``, in its own frame: links at rest, joints, the weld at the origin."""
     obj: ArticulatedObject = placed.object
-    path = root.AppendChild(placed.id)
-    xform = UsdGeom.Xform.Define(stage, path)
-    _set_pose(xform, placed.transform)
-    prim = xform.GetPrim()
+    prim = UsdGeom.Xform.Define(stage, path).GetPrim()
     prim.CreateAttribute("scenekit:name", Sdf.ValueTypeNames.String).Set(obj.name)
     if obj.category:
         prim.CreateAttribute("scenekit:category", Sdf.ValueTypeNames.String).Set(obj.category)
@@ -240,24 +255,67 @@ def _author_object(stage: Usd.Stage, root: Sdf.Path, placed: Placed, gravity: fl
     if placed.fixed_base:
         fixed = UsdPhysics.FixedJoint.Define(stage, joints_path.AppendChild("root"))
         fixed.CreateBody1Rel().SetTargets([path.AppendChild(link_names[obj.root.name])])
-        T = placed.transform
-        fixed.CreateLocalPos0Attr(_vec3f(T[:3, 3]))
-        fixed.CreateLocalRot0Attr(_quatf(T[:3, :3]))
+        fixed.CreateLocalPos0Attr(Gf.Vec3f(0.0, 0.0, 0.0))  # the asset's origin (module doc)
+        fixed.CreateLocalRot0Attr(Gf.Quatf(1.0))
         fixed.CreateLocalPos1Attr(Gf.Vec3f(0.0, 0.0, 0.0))
         fixed.CreateLocalRot1Attr(Gf.Quatf(1.0))
 
 
-def build_stage(placed: Sequence[Placed], options: UsdOptions | None = None) -> Usd.Stage:
-    """An in-memory stage holding every placed object (see the module doc)."""
-    options = options or UsdOptions()
-    ids = [p.id for p in placed]
-    dupes = sorted({i for i in ids if ids.count(i) > 1})
-    if dupes:
-        raise FormatError(f"write_usd: duplicate object ids {dupes}")
-    stage = Usd.Stage.CreateInMemory()
+def _new_stage(layer: Sdf.Layer | None = None) -> Usd.Stage:
+    stage = Usd.Stage.Open(layer) if layer is not None else Usd.Stage.CreateInMemory()
     UsdGeom.SetStageUpAxis(stage, UsdGeom.Tokens.z)
     UsdGeom.SetStageMetersPerUnit(stage, 1.0)
     UsdPhysics.SetStageKilogramsPerUnit(stage, 1.0)
+    return stage
+
+
+def asset_path(object_id: str) -> str:
+    """Where ``scene.usda`` finds the object ``object_id``'s asset, relative to itself."""
+    return f"objects/{object_id}/{object_id}.usda"
+
+
+def build_asset(placed: Placed, gravity: float = 9.81) -> Usd.Stage:
+    """An in-memory stage of one object alone, its root ``/<id>`` the defaultPrim
+    (see the module doc); ``gravity`` (m/s^2 along the scene's -Z) sets the
+    joint friction that holds its parts."""
+    if not Sdf.Path.IsValidIdentifier(placed.id):
+        raise FormatError(f"write_usd: object id {placed.id!r} is not a valid USD prim name")
+    stage = _new_stage()
+    path = Sdf.Path.absoluteRootPath.AppendChild(placed.id)
+    _author_object(stage, path, placed, gravity)
+    stage.SetDefaultPrim(stage.GetPrimAtPath(path))
+    return stage
+
+
+def _spec_attr(spec: Sdf.PrimSpec, name: str, kind, value, uniform: bool = False) -> None:
+    variability = Sdf.VariabilityUniform if uniform else Sdf.VariabilityVarying
+    Sdf.AttributeSpec(spec, name, kind, variability).default = value
+
+
+def _reference(layer: Sdf.Layer, path: Sdf.Path, placed: Placed) -> None:
+    """``path`` referencing the object's asset, at its pose, its weld where it stands."""
+    spec = Sdf.CreatePrimInLayer(layer, path)
+    spec.specifier = Sdf.SpecifierDef
+    spec.typeName = "Xform"
+    spec.referenceList.Prepend(Sdf.Reference(asset_path(placed.id)))
+    T = placed.transform
+    w, x, y, z = (float(c) for c in quat_wxyz(T[:3, :3]))
+    _spec_attr(
+        spec, "xformOp:translate", Sdf.ValueTypeNames.Double3, Gf.Vec3d(*map(float, T[:3, 3]))
+    )
+    _spec_attr(spec, "xformOp:orient", Sdf.ValueTypeNames.Quatd, Gf.Quatd(w, x, y, z))
+    ops = Vt.TokenArray(["xformOp:translate", "xformOp:orient"])
+    _spec_attr(spec, "xformOpOrder", Sdf.ValueTypeNames.TokenArray, ops, uniform=True)
+    if placed.fixed_base:  # body0 is the world: its frame is in world coordinates
+        weld = Sdf.CreatePrimInLayer(layer, path.AppendPath(Sdf.Path("joints/root")))
+        _spec_attr(weld, "physics:localPos0", Sdf.ValueTypeNames.Point3f, _vec3f(T[:3, 3]))
+        _spec_attr(weld, "physics:localRot0", Sdf.ValueTypeNames.Quatf, _quatf(T[:3, :3]))
+
+
+def _scene_layer(placed: Sequence[Placed], options: UsdOptions) -> Sdf.Layer:
+    """The scene stage's layer: /World, its physics scene and ground, a reference per object."""
+    layer = Sdf.Layer.CreateAnonymous(".usda")  # held here: a stage holds its layers weakly
+    stage = _new_stage(layer)
     world = UsdGeom.Xform.Define(stage, "/World")
     stage.SetDefaultPrim(world.GetPrim())
     scene = UsdPhysics.Scene.Define(stage, "/World/PhysicsScene")
@@ -272,9 +330,24 @@ def build_stage(placed: Sequence[Placed], options: UsdOptions | None = None) -> 
         UsdPhysics.CollisionAPI.Apply(ground.GetPrim())
     objects = Sdf.Path("/World/Objects")
     UsdGeom.Scope.Define(stage, objects)
+    del stage  # the references are authored on the layer alone: a stage would open each asset
     for p in placed:
-        _author_object(stage, objects, p, options.gravity)
-    return stage
+        _reference(layer, objects.AppendChild(p.id), p)
+    return layer
+
+
+def _export(layer: Sdf.Layer, path: Path) -> None:
+    """``layer`` at ``path``, mode 0644, whole or not at all (written beside it, renamed)."""
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=path.suffix, dir=path.parent)
+    os.close(fd)
+    try:
+        if not layer.Export(tmp):
+            raise FormatError(f"{path}: USD export failed")
+        os.chmod(tmp, 0o644)
+        os.replace(tmp, path)
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
 
 
 def write_usd(
@@ -282,25 +355,50 @@ def write_usd(
     path: str | os.PathLike,
     options: UsdOptions | None = None,
 ) -> Path:
-    """Write ``objects`` as one USD stage at ``path`` (.usda or .usd/.usdc).
+    """Write ``objects`` as one USD stage at ``path`` (.usda or .usd/.usdc) and
+    each object as its own asset beside it, at :func:`asset_path` (see the
+    module doc); returns ``path``.
 
     A bare :class:`ArticulatedObject` is placed at the origin with a fixed base.
-    The file appears whole or not at all: it is written beside its
-    destination and renamed into place.
+    Each file appears whole or not at all: it is written beside its
+    destination and renamed into place; the assets come first, so the stage
+    never names one that is not there. Files are 0644, new folders 0755.
     """
+    options = options or UsdOptions()
     if isinstance(objects, (Placed, ArticulatedObject)):
         objects = [objects]
     placed = [o if isinstance(o, Placed) else Placed(o.name, o, np.eye(4)) for o in objects]
+    ids = [p.id for p in placed]
+    dupes = sorted({i for i in ids if ids.count(i) > 1})
+    if dupes:
+        raise FormatError(f"write_usd: duplicate object ids {dupes}")
+    bad = [i for i in ids if not Sdf.Path.IsValidIdentifier(i)]
+    if bad:
+        raise FormatError(f"write_usd: object ids {bad} are not valid USD prim names")
     path = Path(path)
-    stage = build_stage(placed, options)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=path.suffix, dir=path.parent)
-    os.close(fd)
+    made: list[Path] = []
     try:
-        if not stage.GetRootLayer().Export(tmp):
-            raise FormatError(f"{path}: USD export failed")
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
+        for p in placed:
+            target = path.parent / asset_path(p.id)
+            stage = build_asset(p, options.gravity)
+            made += _mkdirs(target.parent)
+            _export(stage.GetRootLayer(), target)
+        made += _mkdirs(path.parent)
+        _export(_scene_layer(placed, options), path)
+    except BaseException:
+        for folder in reversed(made):  # the folders this call made, where left empty
+            try:
+                folder.rmdir()
+            except OSError:
+                pass
+        raise
     return path
+
+
+def _mkdirs(folder: Path) -> list[Path]:
+    """Make ``folder`` and its missing parents, 0755; returns those made, outermost first."""
+    missing = [f for f in (folder, *folder.parents) if not f.exists()][::-1]
+    for f in missing:
+        f.mkdir(exist_ok=True)
+        os.chmod(f, 0o755)
+    return missing

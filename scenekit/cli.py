@@ -401,11 +401,11 @@ def _export_example(name: str, out: Path, decompose: bool, force: bool) -> list[
     from assetio.collision import CollisionConfig, with_collision
 
     from .output import GENERATOR, MANIFEST, check_output, staged_output
+    from .pipeline import BUILD_COLLISION
 
     check_output(out, force=force)
-    obj = with_collision(
-        getattr(examples, name)(), CollisionConfig(method="coacd" if decompose else "hull")
-    )
+    collision = BUILD_COLLISION if decompose else CollisionConfig(method="hull")  # as a build's
+    obj = with_collision(getattr(examples, name)(), collision)
     with staged_output(out, force=force) as tmp:
         files = [
             write_usd(obj, tmp / f"{name}.usda"),

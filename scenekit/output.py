@@ -23,6 +23,10 @@ Staging and backup folders are named ``.<out>.partial-<host>-<pid>-*`` and
 ``.<out>.old-<host>-<pid>-*``; those left by a process that no longer runs
 (killed by SIGKILL, a power cut) are removed by the next build beside them.
 
+What is published is readable by all: files 0644 and folders 0755, the build
+folder itself included (the staging folder is made 0700, as every temporary
+folder is, and files written through a temporary file are 0600).
+
 SIGINT and SIGTERM: :func:`interrupt_signals` (the CLI's) turns both into
 :class:`Interrupted`; a signal that some library swallowed is still seen,
 since :func:`staged_output` checks :func:`interrupted` before publishing.
@@ -201,9 +205,23 @@ def staged_output(
         if interrupted() is not None:  # a signal some library swallowed
             raise Interrupted(interrupted())
         check_output(out, scene_dir=scene_dir, force=force)  # it may have changed meanwhile
+        _open_modes(staging)
         _publish(staging, out)
     finally:
         shutil.rmtree(staging, ignore_errors=True)
+
+
+FILE_MODE = 0o644
+FOLDER_MODE = 0o755
+
+
+def _open_modes(folder: Path) -> None:
+    """Every file under ``folder`` 0644, every folder (``folder`` too) 0755; links left alone."""
+    os.chmod(folder, FOLDER_MODE)
+    for path in folder.rglob("*"):
+        if path.is_symlink():
+            continue
+        os.chmod(path, FOLDER_MODE if path.is_dir() else FILE_MODE)
 
 
 def _files(folder: Path) -> list[str]:
@@ -258,7 +276,10 @@ def _swap(staging: Path, out: Path, new: list[str], old: list[str]) -> None:
 
 
 def _move(src: Path, dst: Path) -> None:
-    dst.parent.mkdir(parents=True, exist_ok=True)
+    for folder in reversed([dst.parent, *dst.parent.parents]):
+        if not folder.exists():
+            folder.mkdir(exist_ok=True)
+            os.chmod(folder, FOLDER_MODE)  # not the umask's: see the module doc
     os.rename(src, dst)
 
 

@@ -11,7 +11,9 @@
 
 Output (``out/``)::
 
-    scene.usda                  every object, a ground plane, a physics scene
+    scene.usda                  a ground plane, a physics scene, every object referenced
+                                from its asset and placed at its pose (docs/usd.md)
+    objects/<id>/<id>.usda      the object alone, its own articulation (an Isaac Lab asset)
     objects/<id>/urdf/<id>.urdf the object in its own frame (scale baked), meshes/ beside
     objects/<id>/mjcf/<id>.xml  the object at its pose, meshes/ beside
     objects/<id>/parts/<link>.obj  each part's mesh in the world frame, at rest
