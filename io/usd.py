@@ -278,8 +278,6 @@ def build_asset(placed: Placed, gravity: float = 9.81) -> Usd.Stage:
     """An in-memory stage of one object alone, its root ``/<id>`` the defaultPrim
     (see the module doc); ``gravity`` (m/s^2 along the scene's -Z) sets the
     joint friction that holds its parts."""
-    if not Sdf.Path.IsValidIdentifier(placed.id):
-        raise FormatError(f"write_usd: object id {placed.id!r} is not a valid USD prim name")
     stage = _new_stage()
     path = Sdf.Path.absoluteRootPath.AppendChild(placed.id)
     _author_object(stage, path, placed, gravity)
@@ -372,9 +370,6 @@ def write_usd(
     dupes = sorted({i for i in ids if ids.count(i) > 1})
     if dupes:
         raise FormatError(f"write_usd: duplicate object ids {dupes}")
-    bad = [i for i in ids if not Sdf.Path.IsValidIdentifier(i)]
-    if bad:
-        raise FormatError(f"write_usd: object ids {bad} are not valid USD prim names")
     path = Path(path)
     made: list[Path] = []
     try:

@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import math
+import os
+import stat
 
 import numpy as np
 import pytest
@@ -170,9 +172,124 @@ def test_write_is_atomic(tmp_path, monkeypatch):
     monkeypatch.setattr(Sdf.Layer, "Export", lambda self, path: False)
     with pytest.raises(Exception, match="USD export failed"):
         write_usd(examples.laptop(), target)
-    assert list(tmp_path.iterdir()) == []
+    assert list(tmp_path.iterdir()) == []  # no file, nor the asset's folders
 
 
 def test_duplicate_ids_are_rejected(tmp_path):
     with pytest.raises(Exception, match=r"duplicate object ids \['laptop'\]"):
         write_usd([examples.laptop(), examples.laptop()], tmp_path / "s.usda")
+
+
+# -- per-object assets ----------------------------------------------------------------------------
+
+IDS = ("cabinet", "laptop", "door", "big_cabinet", "loose")
+
+
+def _asset(stage_path, oid):
+    return Usd.Stage.Open(str(stage_path.parent / "objects" / oid / f"{oid}.usda"))
+
+
+def _world(prim) -> np.ndarray:
+    return np.array(UsdGeom.XformCache().GetLocalToWorldTransform(prim)).T  # column-major
+
+
+def _frame(pos, rot) -> np.ndarray:
+    from scipy.spatial.transform import Rotation
+
+    T = np.eye(4)
+    T[:3, :3] = Rotation.from_quat([*rot.GetImaginary(), rot.GetReal()]).as_matrix()
+    T[:3, 3] = pos
+    return T
+
+
+@pytest.mark.parametrize("oid", IDS)
+def test_each_asset_opens_alone_as_its_own_articulation(stage_path, oid):
+    asset = _asset(stage_path, oid)
+    assert [e.GetMessage() for e in _errors(asset)] == []
+    assert asset.GetDefaultPrim().GetPath() == f"/{oid}"
+    assert UsdGeom.GetStageUpAxis(asset) == UsdGeom.Tokens.z
+    assert UsdGeom.GetStageMetersPerUnit(asset) == 1.0
+    assert UsdPhysics.GetStageKilogramsPerUnit(asset) == 1.0
+    assert [p.GetPath() for p in asset.GetPseudoRoot().GetChildren()] == [f"/{oid}"]
+    assert not [p for p in asset.Traverse() if p.IsA(UsdPhysics.Scene) or p.IsA(UsdGeom.Plane)]
+    parsed = UsdPhysics.UsdPhysicsLoadStageFromPrimRange(asset, [f"/{oid}"])
+    assert [str(p) for p in parsed[UsdPhysics.ObjectType.Articulation][0]] == [f"/{oid}"]
+    assert asset.GetDefaultPrim().HasAPI(UsdPhysics.ArticulationRootAPI)
+
+
+def test_an_asset_holds_what_the_scene_shows_of_it(stage_path):
+    """The same bodies, joints, masses and drives, at the object's pose removed."""
+    scene = Usd.Stage.Open(str(stage_path))
+    for oid in IDS:
+        asset = _asset(stage_path, oid)
+        mine = [p for p in Usd.PrimRange(asset.GetDefaultPrim())]
+        theirs = list(Usd.PrimRange(scene.GetPrimAtPath(f"/World/Objects/{oid}")))
+        rel = [str(p.GetPath().MakeRelativePath(f"/{oid}")) for p in mine]
+        assert rel == [str(p.GetPath().MakeRelativePath(f"/World/Objects/{oid}")) for p in theirs]
+        pose = _world(scene.GetPrimAtPath(f"/World/Objects/{oid}"))
+        for a, s in zip(mine, theirs, strict=True):
+            if a.HasAPI(UsdPhysics.RigidBodyAPI):
+                assert np.allclose(pose @ _world(a), _world(s), atol=1e-9), a.GetPath()
+                mass = UsdPhysics.MassAPI(a).GetMassAttr().Get()
+                assert mass == UsdPhysics.MassAPI(s).GetMassAttr().Get() > 0
+            if a.HasAPI(UsdPhysics.DriveAPI, "angular"):
+                k = UsdPhysics.DriveAPI(a, "angular").GetStiffnessAttr().Get()
+                assert k == UsdPhysics.DriveAPI(s, "angular").GetStiffnessAttr().Get() > 0
+
+
+@pytest.mark.parametrize("oid", ("cabinet", "big_cabinet"))
+def test_the_weld_holds_the_root_where_it_stands_alone_and_in_the_scene(stage_path, oid):
+    for stage, root in (
+        (_asset(stage_path, oid), f"/{oid}"),
+        (Usd.Stage.Open(str(stage_path)), f"/World/Objects/{oid}"),
+    ):
+        weld = UsdPhysics.FixedJoint(stage.GetPrimAtPath(f"{root}/joints/root"))
+        assert weld.GetBody0Rel().GetTargets() == []  # the world
+        (body,) = weld.GetBody1Rel().GetTargets()
+        assert str(body) == f"{root}/body"
+        world_side = _frame(weld.GetLocalPos0Attr().Get(), weld.GetLocalRot0Attr().Get())
+        body_side = _frame(weld.GetLocalPos1Attr().Get(), weld.GetLocalRot1Attr().Get())
+        assert np.allclose(world_side, _world(stage.GetPrimAtPath(body)) @ body_side, atol=1e-6)
+    asset = _asset(stage_path, oid)
+    assert tuple(UsdPhysics.Joint(asset.GetPrimAtPath(f"/{oid}/joints/root")).GetLocalPos0Attr()
+                 .Get()) == (0.0, 0.0, 0.0)  # fmt: skip
+
+
+def test_the_scene_references_each_asset_and_places_it(stage_path, scene_objects):
+    from pxr import Sdf
+
+    layer = Sdf.Layer.FindOrOpen(str(stage_path))
+    for oid in IDS:
+        spec = layer.GetPrimAtPath(f"/World/Objects/{oid}")
+        refs = [r.assetPath for r in spec.referenceList.prependedItems]
+        assert refs == [f"objects/{oid}/{oid}.usda"]
+        # the scene layer holds the placement only: bodies and meshes live in the asset
+        assert sorted(c.name for c in spec.nameChildren) == ([] if oid == "loose" else ["joints"])
+    big = scene_objects[3].transform
+    stage = Usd.Stage.Open(str(stage_path))
+    assert np.allclose(_world(stage.GetPrimAtPath("/World/Objects/big_cabinet")), big, atol=1e-6)
+
+
+def test_files_are_readable_by_all(tmp_path):
+    old = os.umask(0o077)
+    try:
+        path = write_usd(examples.laptop(), tmp_path / "new" / "scene.usda")
+    finally:
+        os.umask(old)
+    asset = tmp_path / "new" / "objects" / "laptop" / "laptop.usda"
+    for p in (path, asset):
+        assert stat.S_IMODE(p.stat().st_mode) == 0o644, p
+    for p in (tmp_path / "new", asset.parent, asset.parent.parent):
+        assert stat.S_IMODE(p.stat().st_mode) == 0o755, p
+
+
+def test_a_rewrite_is_byte_identical(tmp_path, scene_objects):
+    def tree(root):
+        return {str(p.relative_to(root)): p.read_bytes() for p in root.rglob("*") if p.is_file()}
+
+    write_usd(scene_objects, tmp_path / "a" / "scene.usda")
+    write_usd(scene_objects, tmp_path / "b" / "scene.usda")
+    a, b = tree(tmp_path / "a"), tree(tmp_path / "b")
+    ids = sorted(p.id for p in scene_objects)
+    assert sorted(a) == [*(f"objects/{i}/{i}.usda" for i in ids), "scene.usda"]
+    assert a == b
