@@ -388,3 +388,50 @@ def test_a_failure_in_a_worker_is_reported_as_in_a_serial_build(scene_path, tmp_
 def test_workers_must_be_a_whole_number(workers):
     with pytest.raises(ValueError, match=f"workers must be a whole number >= 1, got {workers!r}"):
         BuildOptions(workers=workers)
+
+
+def test_each_object_is_its_own_asset_that_the_scene_references(scene_path, tmp_path):
+    from pxr import Sdf, UsdValidation
+
+    out = tmp_path / "out"
+    report = build_scene(scene_path, out, reconstructor=LookupReconstructor(), options=FAST)
+    validators = UsdValidation.ValidationRegistry().GetOrLoadAllValidators()
+    layer = Sdf.Layer.FindOrOpen(str(out / "scene.usda"))
+    for oid in ("cab", "lap", "door"):
+        rel = f"objects/{oid}/{oid}.usda"
+        assert rel in report.files
+        asset = Usd.Stage.Open(str(out / rel))
+        errors = [
+            e.GetMessage()
+            for e in UsdValidation.ValidationContext(validators).Validate(asset)
+            if e.GetType() == UsdValidation.ValidationErrorType.Error
+        ]
+        assert errors == [], oid
+        root = asset.GetDefaultPrim()
+        assert root.GetPath() == f"/{oid}" and root.HasAPI(UsdPhysics.ArticulationRootAPI)
+        assert not [p for p in asset.Traverse() if p.IsA(UsdPhysics.Scene)]
+        refs = layer.GetPrimAtPath(f"/World/Objects/{oid}").referenceList.prependedItems
+        assert [r.assetPath for r in refs] == [rel]
+    # the door is rigid, welded: a one-body articulation with its weld in the asset
+    door = Usd.Stage.Open(str(out / "objects/door/door.usda"))
+    assert door.GetPrimAtPath("/door/joints/root").IsA(UsdPhysics.FixedJoint)
+
+
+def test_export_example_makes_collision_shapes_as_a_build_does(tmp_path, monkeypatch):
+    import assetio.collision
+    from scenekit.pipeline import BUILD_COLLISION
+
+    seen = []
+    real = assetio.collision.with_collision
+
+    def recording(obj, config):
+        seen.append(config)
+        return real(obj, CollisionConfig(method="hull"))  # the hull keeps the test fast
+
+    monkeypatch.setattr(assetio.collision, "with_collision", recording)
+    assert main(["export-example", "laptop", "-o", str(tmp_path / "a")]) == EXIT_OK
+    assert main(["export-example", "laptop", "-o", str(tmp_path / "b"),
+                 "--no-collision-decomposition"]) == EXIT_OK  # fmt: skip
+    assert seen == [BUILD_COLLISION, CollisionConfig(method="hull")]
+    asset = Usd.Stage.Open(str(tmp_path / "a" / "objects" / "laptop" / "laptop.usda"))
+    assert asset.GetDefaultPrim().HasAPI(UsdPhysics.ArticulationRootAPI)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import os
 import signal
+import stat
 import subprocess
 import sys
 import textwrap
@@ -256,3 +257,34 @@ def test_a_child_does_not_outlive_its_killed_parent():
     while not _gone(child) and time.monotonic() < deadline:
         time.sleep(0.1)
     assert _gone(child)
+
+
+def _modes(folder: Path) -> dict[str, tuple[bool, int]]:
+    """relative path -> (is a folder, its mode), for ``folder`` and all below it."""
+    every = [folder, *folder.rglob("*")]
+    return {str(p.relative_to(folder)): (p.is_dir(), stat.S_IMODE(p.stat().st_mode)) for p in every}
+
+
+def test_a_build_is_readable_by_all(tmp_path):
+    """Files 0644, folders 0755 (the build folder too), whatever the umask, new or rebuilt."""
+    scene = write_scene(tmp_path / "scene")
+    out = tmp_path / "out"
+    old = os.umask(0o077)
+    try:
+        build_scene(scene, out, reconstructor=LookupReconstructor(), options=FAST)
+        first = _modes(out)
+        data = json.loads(Path(scene).read_text())
+        data["objects"][0]["id"] = "cab2"  # a rebuild into the folder, with a new object
+        Path(scene).write_text(json.dumps(data))
+        build_scene(scene, out, reconstructor=LookupReconstructor(), options=FAST)
+        second = _modes(out)
+    finally:
+        os.umask(old)
+    assert "objects/cab/cab.usda" in first and "objects/cab2/cab2.usda" in second
+    for modes in (first, second):
+        wrong = {
+            name: oct(mode)
+            for name, (folder, mode) in modes.items()
+            if mode != (0o755 if folder else 0o644)
+        }
+        assert wrong == {}
