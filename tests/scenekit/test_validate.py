@@ -138,7 +138,7 @@ def test_a_broken_joint_fails_its_object_only(stage, tmp_path, capsys):
 
     broken = tmp_path / "broken.usda"
     s = Usd.Stage.Open(str(stage))
-    s.GetRootLayer().Export(str(broken))
+    s.Flatten().Export(str(broken))  # self-contained: no assets beside it
     s = Usd.Stage.Open(str(broken))
     joint = UsdPhysics.Joint(s.GetPrimAtPath("/World/Objects/lap/joints/lid_hinge"))
     joint.GetBody1Rel().SetTargets([Sdf.Path("/World/Objects/lap/nowhere")])
@@ -172,7 +172,7 @@ def _corrupt(stage, folder, edit):
 
     copy = folder / "corrupt.usda"
     s = Usd.Stage.Open(str(stage))  # held: the layer handle is weak
-    s.GetRootLayer().Export(str(copy))
+    s.Flatten().Export(str(copy))  # self-contained: no assets beside it
     s = Usd.Stage.Open(str(copy))
     edit(s)
     s.GetRootLayer().Save()
