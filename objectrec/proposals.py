@@ -53,7 +53,7 @@ from scipy.spatial import cKDTree
 
 from assetio import ArticulatedObject, Joint, JointType, Link, forward_kinematics, link_meshes
 from objectrec.model.orient import level_angle, rotation_z
-from objectrec.protocol import CONFIDENCE_KEY, POINT_LABELS_KEY
+from objectrec.protocol import CONFIDENCE_KEY, POINT_LABELS_KEY, PROPOSALS_KEY
 from objectrec.refine import Occupancy, RefineConfig, sweep
 
 __all__ = [
@@ -66,10 +66,6 @@ __all__ = [
     "propose",
     "sample",
 ]
-
-PROPOSALS_KEY = "proposals"
-"""``metadata[PROPOSALS_KEY]``: a list of ``{kind, score, centre, verdict, link}``
-per proposal (see :func:`merge_proposals` for the verdicts)."""
 
 
 @dataclass(frozen=True)

@@ -16,6 +16,8 @@ A reconstructor may describe its result in the returned object's
 - ``"refinement"`` (:data:`REFINEMENT_KEY`): per joint, what
   :func:`objectrec.refine.refine` changed and whether the joint is physically
   possible (``scenekit`` writes it to ``report.json``).
+- ``"proposals"`` (:data:`PROPOSALS_KEY`): per geometric part proposal of
+  :mod:`objectrec.proposals`, its kind, score, centre and what became of it.
 """
 
 from __future__ import annotations
@@ -34,6 +36,7 @@ __all__ = [
     "CONFIDENCE_KEY",
     "POINT_LABELS_KEY",
     "PREDICTED_CATEGORY_KEY",
+    "PROPOSALS_KEY",
     "REFINEMENT_KEY",
     "PointLabels",
     "ReconstructionError",
@@ -56,6 +59,10 @@ CLEANING_KEY = "cleaning"
 REFINEMENT_KEY = "refinement"
 """``metadata[REFINEMENT_KEY]``: ``{joint name: report}`` of :func:`objectrec.refine.refine`."""
 
+PROPOSALS_KEY = "proposals"
+"""``metadata[PROPOSALS_KEY]``: a list of ``{kind, score, centre, verdict, link}`` per
+proposal of :func:`objectrec.proposals.merge_proposals` (which gives the verdicts)."""
+
 
 class PointLabels(TypedDict):
     """Labelled surface points of a result, in the input mesh's frame."""
@@ -74,6 +81,7 @@ class ResultMetadata(TypedDict, total=False):
     predicted_category: str
     cleaning: dict[str, int]
     refinement: dict[str, dict]
+    proposals: list[dict]
 
 
 class ReconstructionError(ObjectrecError):
