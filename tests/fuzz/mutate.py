@@ -121,7 +121,8 @@ def _nest(tree, rng):
 
 def _plausible(tree, rng):
     """A change a user makes on purpose: another pose, size, density, base or category."""
-    objects = [o for o in tree.get("objects", []) if isinstance(o, dict)]
+    objects = tree.get("objects")
+    objects = [o for o in objects if isinstance(o, dict)] if isinstance(objects, list) else []
     if not objects:
         return
     obj = rng.choice(objects)
@@ -221,7 +222,8 @@ def mutant(seed: int, folder: Path) -> tuple[Path, list[str]]:
         name = "plausible" if rng.random() < 0.4 else rng.choice([*MUTATIONS, "mesh", "text"])
         applied.append(name)
         if name == "mesh":
-            obj = rng.choice(scene["objects"]) if scene.get("objects") else None
+            objects = scene.get("objects")
+            obj = rng.choice(objects) if isinstance(objects, list) and objects else None
             if isinstance(obj, dict) and isinstance(obj.get("mesh"), str):
                 source = KITCHEN / obj["mesh"] if "/" in obj["mesh"] else KITCHEN / "meshes/x"
                 if source.is_file():
