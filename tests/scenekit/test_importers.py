@@ -187,11 +187,12 @@ def test_the_dump_builds_with_its_objects_upright(sam3d_folder, tmp_path):
     out = tmp_path / "out"
     code = main(
         [
-            *("build", str(scene), "-o", str(out), "--reconstructor", "rigid", "--format", "usd"),
+            *("build", str(scene), "-o", str(out), "--reconstructor", "rigid"),
             "--no-collision-decomposition",
         ]
     )
     assert code == EXIT_OK
+    assert main(["validate", str(out)]) == EXIT_OK  # Newton and MuJoCo, gravity on
     stage = Usd.Stage.Open(str(out / "scene.usda"))
     cache = UsdGeom.BBoxCache(Usd.TimeCode.Default(), [UsdGeom.Tokens.default_])
     for oid, mesh in world_meshes().items():
