@@ -373,20 +373,6 @@ def inset_drawer(asm, parent, name, cell: Cell, opening, yf, style: FrontStyle) 
     the box behind it is narrower than the opening, so it slides out through it.
     """
     ox0, ox1, oz0, oz1 = opening
-    g, c = style.gap, 0.004
-    depth = (cell.y_back - 0.01) - yf
-    top = oz1 - max(0.01, 0.15 * (oz1 - oz0))
-    meshes = open_box(ox0 + c, ox1 - c, yf, yf + depth, oz0 + c, top)
-    rect = (ox0 + g, ox1 - g, oz0 + g, oz1 - g)
-    meshes += _front_with_handle(rect, yf, style, horizontal=True)
-    asm.add(
-        name,
-        "drawer",
-        meshes,
-        parent=parent,
-        joint=JointType.PRISMATIC,
-        pivot=((ox0 + ox1) / 2, yf, (oz0 + oz1) / 2),
-        axis=-Y,
-        limits=(0.0, style.drawer_frac * depth),
-        density=WOOD,
-    )
+    g = style.gap
+    box_cell = Cell(ox0, ox1, oz0, oz1, ox0, ox1, oz0, oz1, yf, cell.y_back)
+    drawer(asm, parent, name, box_cell, (ox0 + g, ox1 - g, oz0 + g, oz1 - g), yf, style, yf)
