@@ -100,29 +100,26 @@ def run_newton(stage: str | Path, joints: Iterable[JointCheck], seconds: float):
     gravity) for the caller's body checks. Raises what Newton raises."""
     from assetio.sim import drive_newton
 
-    joints = list(joints)
-    targets = {j.path: j.target for j in joints if j.target is not None}
-    driven = drive_newton(stage, targets, seconds=seconds)
-    still = drive_newton(stage, {}, seconds=seconds, drives=False)
-    for j in joints:
-        if j.path in driven.q:
-            j.reached["newton"] = driven.q[j.path]
-        if j.path in still.q:
-            j.moved["newton"] = abs(still.q[j.path])
-    return driven, still
+    return _run("newton", drive_newton, stage, joints, seconds, key=lambda j: j.path)
 
 
 def run_mujoco(mjcf: str | Path, joints: Iterable[JointCheck], seconds: float):
     """Both runs of one object's MJCF in MuJoCo, as :func:`run_newton`."""
     from assetio.sim import drive_mujoco
 
+    return _run("mujoco", drive_mujoco, mjcf, joints, seconds, key=lambda j: j.name)
+
+
+def _run(sim: str, drive, model, joints: Iterable[JointCheck], seconds: float, key):
+    """The drive run and the gravity run of ``model`` with ``drive`` (a function of
+    :mod:`assetio.sim`), each joint known to it by ``key(joint)``."""
     joints = list(joints)
-    targets = {j.name: j.target for j in joints if j.target is not None}
-    driven = drive_mujoco(mjcf, targets, seconds=seconds)
-    still = drive_mujoco(mjcf, {}, seconds=seconds, drives=False)
+    targets = {key(j): j.target for j in joints if j.target is not None}
+    driven = drive(model, targets, seconds=seconds)
+    still = drive(model, {}, seconds=seconds, drives=False)
     for j in joints:
-        if j.name in driven.q:
-            j.reached["mujoco"] = driven.q[j.name]
-        if j.name in still.q:
-            j.moved["mujoco"] = abs(still.q[j.name])
+        if key(j) in driven.q:
+            j.reached[sim] = driven.q[key(j)]
+        if key(j) in still.q:
+            j.moved[sim] = abs(still.q[key(j)])
     return driven, still
