@@ -526,10 +526,18 @@ def _sweep_joint(occupancy, part, base, points, dense, kind, axis, pivots, limit
         travel = span * free / cfg.steps
         axis, new_limits, travels = s * axis, (0.0, travel), [(1.0, travel)]
         report.verdict = "ok" if free == cfg.steps else "cut"
-    else:  # a swivel, a lid resting half open: reported, never cut (see the module doc)
-        pivot, new_limits = pivots[0], (lo, hi)
-        travels = [(1.0, hi), (-1.0, -lo)]
-        report.verdict = "ok"
+    else:  # a swivel, a lid resting half open: each side swept out from rest, cut on its own
+        pivot = pivots[0]
+        frees = [
+            _free(depths(sense, pivot, side), tol) if side > 0.0 else cfg.steps
+            for sense, side in ((1.0, hi), (-1.0, -lo))
+        ]
+        if max(frees) == 0:
+            report.verdict = "immobile"
+            return axis, pivot, limits
+        new_limits = (lo * frees[1] / cfg.steps, hi * frees[0] / cfg.steps)
+        travels = [(1.0, new_limits[1]), (-1.0, -new_limits[0])]
+        report.verdict = "ok" if min(frees) == cfg.steps else "cut"
     worst = np.zeros(3)
     for sense, travel in travels:
         if travel > 0:
