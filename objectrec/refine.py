@@ -454,6 +454,12 @@ def _refine_joint(obj, name, rest, occupancy, size, tol, cfg):
             report.limits = joint.limits
             report.snap_degrees = 0.0
             return obj, report
+    elif cfg.sweep and occupancy is not None and joint.type is JointType.CONTINUOUS:
+        candidates = [d for group in _dominant_directions(
+            np.asarray(base.vertices) if base is not None else np.zeros((0, 3)), dense
+        ) for d in group]  # fmt: skip
+        chosen_axis = _spin_axis(occupancy, cKDTree(dense), points, axis, candidates,
+                                 chosen_pivot, tol, cfg, report)  # fmt: skip
     report.limits = None if chosen_limits is None else tuple(float(v) for v in chosen_limits)
     delta = chosen_pivot - pivot
     if joint.type.angular and float(np.linalg.norm(delta)) > 0.0:
@@ -552,6 +558,37 @@ def _sweep_joint(occupancy, part, base, points, dense, kind, axis, pivots, limit
     if float(worst.max()) > tol:
         report.verdict = "fails"
     return axis, pivot, new_limits
+
+
+def _spin_axis(occupancy, own, points, axis, candidates, pivot, tol, cfg, report):
+    """The axis a continuous joint (a wheel, a knob) spins about: ``axis`` when a
+    full turn about it keeps the part out of the object, else the candidate
+    nearest it (in angle) that does (a wheel turns about its own axle, where
+    its surface stays on its place at rest), else ``axis``, reported as failing."""
+    fractions = np.arange(1, cfg.steps) / cfg.steps
+
+    def worst(direction):
+        return sweep(occupancy, own, points, JointType.REVOLUTE, direction, pivot,
+                     2.0 * math.pi, fractions, tol, cfg.share)  # fmt: skip
+
+    first = worst(axis)
+    if float(first.max()) <= tol:
+        report.penetration = {"100": float(first.max() / max(tol / cfg.tolerance, 1e-12))}
+        return axis
+    ranked = sorted((abs(float(np.asarray(c) @ axis)), k) for k, c in enumerate(candidates))
+    for _, k in reversed(ranked):
+        c = _unit(np.asarray(candidates[k], dtype=np.float64))
+        c = c * (np.sign(float(c @ axis)) or 1.0)
+        if abs(float(c @ axis)) > math.cos(math.radians(1.0)):
+            continue  # the predicted axis itself, already tried
+        spun = worst(c)
+        if float(spun.max()) <= tol:
+            report.snap_degrees += math.degrees(math.acos(min(1.0, abs(float(c @ axis)))))
+            report.penetration = {"100": float(spun.max() / (tol / cfg.tolerance))}
+            return c
+    report.penetration = {"100": float(first.max() / (tol / cfg.tolerance))}
+    report.verdict = "fails"
+    return axis
 
 
 def _drawer_travel(part, base, axis, cfg: RefineConfig, size: float) -> float:
