@@ -29,17 +29,31 @@ untouched) and, per movable joint, in this order, each step a function that
    one ray's parity misreads open-fronted carcasses). The direction that
    moves furthest before penetrating more than :attr:`RefineConfig.tolerance`
    wins (on a tie, the one that takes the part furthest from the base); a
-   one-sided range is cut where penetration starts (a two-sided one is only
-   reported); a drawer's travel is extended to its own depth along the axis,
-   capped at :attr:`RefineConfig.drawer_share` of the object's depth (a part
-   that shows only its front keeps its predicted travel: the mesh does not
-   say how deep its box is).
+   one-sided range is cut where penetration starts, a two-sided one (a
+   swivel, a lever, a lid resting half open) on each side on its own, swept
+   out from rest (its sense and pivot kept); a drawer's travel is extended
+   to its own depth along the axis, capped at
+   :attr:`RefineConfig.drawer_share` of the object's depth (a part that shows
+   only its front keeps its predicted travel: the mesh does not say how deep
+   its box is). A continuous joint (a wheel, a knob) is spun through the
+   sixths of a turn (:data:`SPIN_STATES`): one whose part enters the object
+   is turned onto the first dominant direction (the base's frame, then the
+   part's principal axes, nearest first) it spins about freely, a wheel's
+   axle, and is reported failing if there is none.
 4. the report: per joint, the snap applied, the pivot's move, penetration at
-   25 / 50 / 100 % of the final range and a verdict (``ok``, ``cut``: the
-   range was shortened, ``fails``: it still penetrates, ``immobile``: it
-   cannot move at all without penetrating; the last two keep the prediction
-   and are reported, never silently fixed), in the result's
+   25 / 50 / 100 % of the final range (a continuous joint's: of its turn) and
+   a verdict (``ok``, ``cut``: the range was shortened, ``fails``: it still
+   penetrates, ``immobile``: it cannot move at all without penetrating; a
+   limited joint's last two keep the prediction, a continuous one's its
+   snap and pivot, and are reported, never silently fixed), in the result's
    ``metadata["refinement"]`` (:data:`REFINEMENT_KEY`).
+
+The part is swept against the whole object at rest, its own place included
+(a point that leaves the part's surface and lands inside its own volume
+counts): a part given a few of the base's faces (a lever with the slot's
+walls) is caught turning them through the base. The price: a thick part
+that swivels about an axis through its own body (more than twice
+:attr:`RefineConfig.tolerance` thick) reads as entering its own place.
 
 Signed distance was chosen over an occupancy grid of the fused observation
 because it works on whatever mesh the result carries (the user's own faces,
@@ -309,10 +323,12 @@ def sweep(
         else:
             moved.append(_rotate(points, pivot, axis, f * span))
     moved = np.concatenate(moved)
-    depth = occupancy.depth(moved)
-    inside = np.flatnonzero(depth > 0.0)  # only these can be the part's own place at rest
-    away, _ = own.query(moved[inside], k=1)
-    depth[inside[away <= tolerance]] = 0.0
+    # a point still on the part's own place at rest is not cast (a wheel's spin,
+    # a hinge's near edge): only the others can penetrate
+    away, _ = own.query(moved, k=1, distance_upper_bound=tolerance * (1 + 1e-9))
+    left = np.flatnonzero(~np.isfinite(away))
+    depth = np.zeros(len(moved))
+    depth[left] = occupancy.depth(moved[left])
     depth = depth.reshape(len(fractions), len(points))
     return np.quantile(depth, 1.0 - share, axis=1)
 
@@ -420,9 +436,12 @@ def _refine_joint(obj, name, rest, occupancy, size, tol, cfg):
     axis = _unit(pose[:3, :3] @ joint.axis)
     pivot = pose[:3, 3].copy()
 
-    if cfg.snap:
+    spins = cfg.sweep and occupancy is not None and joint.type is JointType.CONTINUOUS
+    if cfg.snap or spins:
         base_points = np.asarray(base.vertices) if base is not None else np.zeros((0, 3))
-        groups = _dominant_directions(base_points, dense)
+        directions = _dominant_directions(base_points, dense)
+    if cfg.snap:
+        groups = list(directions)
         if joint.type is JointType.PRISMATIC:
             normal = (part.face_normals * part.area_faces[:, None]).sum(0)
             if np.linalg.norm(normal) > 0.5 * part.area:  # a front that faces one way
@@ -454,12 +473,11 @@ def _refine_joint(obj, name, rest, occupancy, size, tol, cfg):
             report.limits = joint.limits
             report.snap_degrees = 0.0
             return obj, report
-    elif cfg.sweep and occupancy is not None and joint.type is JointType.CONTINUOUS:
-        candidates = [d for group in _dominant_directions(
-            np.asarray(base.vertices) if base is not None else np.zeros((0, 3)), dense
-        ) for d in group]  # fmt: skip
-        chosen_axis = _spin_axis(occupancy, cKDTree(dense), points, axis, candidates,
-                                 chosen_pivot, tol, cfg, report)  # fmt: skip
+    elif spins:
+        half = points[: len(points) // 2]  # a random half: a turn's states are alike
+        chosen_axis = _spin_axis(
+            occupancy, cKDTree(dense), half, axis, directions, chosen_pivot, tol, cfg, report
+        )
     report.limits = None if chosen_limits is None else tuple(float(v) for v in chosen_limits)
     delta = chosen_pivot - pivot
     if joint.type.angular and float(np.linalg.norm(delta)) > 0.0:
@@ -476,9 +494,9 @@ def _sweep_joint(occupancy, part, base, points, dense, kind, axis, pivots, limit
 
     A one-sided range (a door, a drawer: the other side under 5 % of it) is
     tried in both senses, at every candidate pivot; a two-sided one (a
-    swivel, a laptop lid resting open) keeps its range and is only reported:
-    its part turns through the object where the network gave it a few of the
-    base's faces, and cutting there cost more than it saved on val. Between candidates that move as
+    swivel, a lever, a laptop lid resting open) keeps its sense and pivot,
+    each side swept out from rest and cut where it starts to penetrate
+    (``immobile`` when neither side can move). Between candidates that move as
     far, the one that takes the part furthest from the base's centre wins: a
     door swings out, not in, when a thin wall cannot tell, and an inset door
     hinges on its outer corner."""
@@ -560,33 +578,59 @@ def _sweep_joint(occupancy, part, base, points, dense, kind, axis, pivots, limit
     return axis, pivot, new_limits
 
 
-def _spin_axis(occupancy, own, points, axis, candidates, pivot, tol, cfg, report):
+SPIN_STATES = 6
+"""A continuous joint is spun through the sixths of a turn (a wheel's or a
+knob's part is round about its axis: more states find nothing new)."""
+
+
+def _spin_axis(occupancy, own, points, axis, groups, pivot, tol, cfg, report):
     """The axis a continuous joint (a wheel, a knob) spins about: ``axis`` when a
-    full turn about it keeps the part out of the object, else the candidate
-    nearest it (in angle) that does (a wheel turns about its own axle, where
-    its surface stays on its place at rest), else ``axis``, reported as failing."""
-    fractions = np.arange(1, cfg.steps) / cfg.steps
+    full turn about it keeps the part out of the object, else the first
+    candidate (``groups`` in order, :func:`_dominant_directions`; in a group the
+    nearest ``axis`` first) that does (a wheel turns about its own axle, where
+    its surface stays on its place at rest), else ``axis``, reported as failing.
+    Its penetration is the deepest over the first 25 / 50 / 100 % of the turn."""
+    fractions = np.arange(1, SPIN_STATES) / SPIN_STATES
+    size = tol / cfg.tolerance
 
-    def worst(direction):
-        return sweep(occupancy, own, points, JointType.REVOLUTE, direction, pivot,
-                     2.0 * math.pi, fractions, tol, cfg.share)  # fmt: skip
+    def spin(direction):
+        # a third of the turn at a time, up to the first that penetrates
+        out = np.full(len(fractions), np.inf)
+        for chunk in np.array_split(np.arange(len(fractions)), 2):
+            out[chunk] = sweep(occupancy, own, points, JointType.REVOLUTE, direction, pivot,
+                               2.0 * math.pi, fractions[chunk], tol, cfg.share)  # fmt: skip
+            if (out[chunk] > tol).any():
+                break
+        return out
 
-    first = worst(axis)
+    def penetration(depths):
+        seen = np.where(np.isfinite(depths), depths, 0.0)
+        return {
+            key: float(seen[fractions <= share + 1e-9].max(initial=0.0) / size)
+            for key, share in (("25", 0.25), ("50", 0.5), ("100", 1.0))
+        }
+
+    first = spin(axis)
+    report.penetration = penetration(first)
     if float(first.max()) <= tol:
-        report.penetration = {"100": float(first.max() / max(tol / cfg.tolerance, 1e-12))}
         return axis
-    ranked = sorted((abs(float(np.asarray(c) @ axis)), k) for k, c in enumerate(candidates))
-    for _, k in reversed(ranked):
-        c = _unit(np.asarray(candidates[k], dtype=np.float64))
+    ranked = [
+        candidate
+        for group in groups
+        for candidate in sorted(np.asarray(group), key=lambda d: -abs(float(d @ axis)))
+    ]
+    tried = [axis]
+    for candidate in ranked:
+        c = _unit(np.asarray(candidate, dtype=np.float64))
         c = c * (np.sign(float(c @ axis)) or 1.0)
-        if abs(float(c @ axis)) > math.cos(math.radians(1.0)):
-            continue  # the predicted axis itself, already tried
-        spun = worst(c)
+        if max(abs(float(c @ t)) for t in tried) > math.cos(math.radians(2.0)):
+            continue  # the axis itself, or a direction already spun
+        tried.append(c)
+        spun = spin(c)
         if float(spun.max()) <= tol:
-            report.snap_degrees += math.degrees(math.acos(min(1.0, abs(float(c @ axis)))))
-            report.penetration = {"100": float(spun.max() / (tol / cfg.tolerance))}
+            report.snap_degrees += math.degrees(math.acos(min(1.0, float(c @ axis))))
+            report.penetration = penetration(spun)
             return c
-    report.penetration = {"100": float(first.max() / (tol / cfg.tolerance))}
     report.verdict = "fails"
     return axis
 

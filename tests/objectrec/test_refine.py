@@ -408,3 +408,60 @@ def test_object_without_movable_joints_gets_an_empty_report():
     refined = refine(obj)
     assert dict(refined.metadata) == {"source": "x", REFINEMENT_KEY: {}}
     assert refined.links == obj.links
+
+
+# --- 8. two-sided ranges and spinning parts ---------------------------------------------
+
+
+def test_two_sided_door_range_is_cut_on_the_side_that_swings_into_the_carcass():
+    """A door on the front of a closed cabinet (a solid block behind it): about -Z at its
+    hinge, positive angles swing it out; the negative half of a two-sided range swings it
+    into the block: that side is cut to rest, the other kept."""
+    block = _slab([-X, -Y + DOOR_THICKNESS, 0.0], [X, Y, HEIGHT])
+    obj = _door_object(-UP, HINGE, limits=(-1.0, OPEN_OUT[1]), base=block)
+    refined = refine(obj)
+    report = _report(refined)
+    lo, hi = refined.joint("j").limits
+    assert report["verdict"] == "cut"
+    assert lo == pytest.approx(0.0, abs=1e-9)
+    assert hi == pytest.approx(OPEN_OUT[1])
+    assert report["limits"] == [lo, hi]
+    assert max(report["penetration"].values()) <= 0.01
+
+
+def test_two_sided_range_free_on_both_sides_is_kept():
+    """A 1 cm thin lever standing on the carcass's top, turning about +Z through its
+    middle: free both ways."""
+    handle = _slab([-0.1, -0.005, HEIGHT], [0.1, 0.005, HEIGHT + 0.05])
+    obj = _jointed(handle, JointType.REVOLUTE, UP, [0.0, 0.0, HEIGHT], (-0.6, 0.6))
+    refined = refine(obj)
+    assert _report(refined)["verdict"] == "ok"
+    assert refined.joint("j").limits == pytest.approx((-0.6, 0.6))
+
+
+def _wheeled(axis) -> ArticulatedObject:
+    """A 10 cm wheel (its axle along +X) against the carcass's right side, on a
+    continuous joint about ``axis`` through its centre."""
+    centre = np.array([X + 0.03, 0.0, 0.15])
+    wheel = trimesh.creation.cylinder(radius=0.1, height=0.04, sections=48)
+    wheel.apply_transform(trimesh.transformations.rotation_matrix(math.pi / 2, [0.0, 1.0, 0.0]))
+    wheel.apply_translation(centre)
+    return _jointed(wheel, JointType.CONTINUOUS, axis, centre, None)
+
+
+def test_wheel_predicted_to_spin_through_the_carcass_comes_back_on_its_axle():
+    refined = refine(_wheeled(UP))  # about +Z the wheel's rim sweeps 10 cm into the side
+    report = _report(refined)
+    _, axis = joint_axes(refined)["j"]
+    assert _degrees(axis, np.array([1.0, 0.0, 0.0])) < 0.5
+    assert report["verdict"] == "ok"
+    assert report["snap_degrees"] == pytest.approx(90.0, abs=0.5)
+    assert set(report["penetration"]) == {"25", "50", "100"}
+
+
+def test_wheel_on_its_axle_is_left_so():
+    refined = refine(_wheeled(np.array([1.0, 0.0, 0.0])))
+    _, axis = joint_axes(refined)["j"]
+    assert _degrees(axis, np.array([1.0, 0.0, 0.0])) < 1e-6
+    assert _report(refined)["verdict"] == "ok"
+    assert max(_report(refined)["penetration"].values()) <= 0.01
