@@ -88,10 +88,9 @@ def _build_one(args, options) -> int:
 
     from assetio.scene import load_scene
 
-    from .pipeline import build_scene
+    from .pipeline import STAGES, build_scene
 
     scene = load_scene(args.scenes[0])
-    stages = ("reconstruct", "collision", "place", "export")
     with Progress(
         TextColumn("[bold]{task.description:<36}"),
         BarColumn(),
@@ -100,13 +99,13 @@ def _build_one(args, options) -> int:
         console=_console(),
         transient=not sys.stderr.isatty(),
     ) as bar:
-        task = bar.add_task(scene.name, total=len(scene.objects) * len(stages))
+        task = bar.add_task(scene.name, total=len(scene.objects) * len(STAGES))
 
         def progress(object_id: str, stage: str) -> None:
             bar.update(task, advance=1, description=f"{object_id}: {stage}")
 
         report = build_scene(scene, args.out, options=options, progress=progress, force=args.force)
-        bar.update(task, completed=len(scene.objects) * len(stages), description=scene.name)
+        bar.update(task, completed=len(scene.objects) * len(STAGES), description=scene.name)
     _summary(report)
     if not report.ok and not args.allow_partial:
         print(
@@ -457,7 +456,8 @@ def _parser() -> argparse.ArgumentParser:
         "--workers",
         type=int,
         default=None,
-        help="processes: the objects of one scene, or the scenes of many (default: every core)",
+        help="threads for the objects of one scene, processes for the scenes of many "
+        "(default: every core)",
     )
     b.add_argument("--cluster", help="a Dask scheduler address, e.g. tcp://10.0.0.5:8786")
     b.add_argument(

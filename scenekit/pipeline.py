@@ -4,9 +4,11 @@
 
     scene = load_scene(path)                          # checked before any work
     meshes = load every object's mesh                 # bad input stops here
-    for each object, on every core (BuildOptions.workers; scenekit.parallel):
-        reconstruct (or keep rigid) → collision shapes → place at its pose
-    export scene.usda, objects/<id>/..., report.json  # into a staging folder
+    into a staging folder:
+        for each object, on every core (BuildOptions.workers threads; scenekit.parallel):
+            reconstruct (or keep rigid) → collision shapes → place at its pose
+            → its URDF, MJCF and parts under objects/<id>/
+        export scene.usda (and each object's USD asset), report.json
     publish it to ``out``                             # whole or not at all
 
 Output (``out/``)::
@@ -37,9 +39,9 @@ import copy
 import json
 import logging
 import os
+import threading
 import time
 from collections.abc import Callable, Iterator, Mapping
-from concurrent.futures import Executor
 from contextlib import contextmanager
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
@@ -75,6 +77,9 @@ BUILD_COLLISION = CollisionConfig()
 #: ``progress(object_id, stage)`` is called as each object enters a stage.
 Progress = Callable[[str, str], None]
 
+STAGES = ("reconstruct", "collision", "place", "export")
+"""An object's stages, in order, as :data:`Progress` names them."""
+
 
 @dataclass(frozen=True)
 class BuildOptions:
@@ -95,10 +100,10 @@ class BuildOptions:
             ``{"confidence": 0.4}`` (``scenekit build -O confidence=0.4``).
         previews: render ``previews/<id>.png`` (each object at six states; see
             :mod:`scenekit.render`) and link them in the report. Needs ``urdf``.
-        workers: processes that build the scene's objects at once (reconstruct
-            and collision shapes), this one among them, each making its
-            reconstructor once (:mod:`scenekit.parallel`); None: one per core
-            (``os.cpu_count()``), 1: all in this process. Every object's network
+        workers: threads that build the scene's objects at once (reconstruct
+            and collision shapes), this one among them, all with the one
+            reconstructor (:mod:`scenekit.parallel`); None: one per core
+            (``os.cpu_count()``), 1: all in this thread. Every object's network
             runs on one torch thread whatever the count, so the files are the
             same byte for byte for any ``workers`` (torch's intra-op threads
             change its results' last bits and gain little on its small layers).
@@ -191,18 +196,17 @@ def build_scene(
     check_output(out, scene_dir=scene.root, force=force)
     if reconstructor is None and all(obj.articulated is False for obj in scene.objects):
         reconstructor = get_reconstructor("rigid")  # nothing to reconstruct: no network to load
-    with _object_pool(len(scene.objects), reconstructor, options) as pool:
-        # the workers start as this process loads its reconstructor and the meshes
-        reconstructor = reconstructor or get_reconstructor(
-            options.reconstructor, options.device, options.reconstructor_options
-        )
-        meshes = {obj.id: load_object_mesh(scene, k) for k, obj in enumerate(scene.objects)}
-        built = _build_objects(scene, meshes, reconstructor, options, progress, pool)
-    placed = [p for p, _ in built]
-    reports = [r for _, r in built]
+    reconstructor = reconstructor or get_reconstructor(
+        options.reconstructor, options.device, options.reconstructor_options
+    )
+    meshes = {obj.id: load_object_mesh(scene, k) for k, obj in enumerate(scene.objects)}
 
     with staged_output(out, scene_dir=scene.root, force=force) as staging:
-        _export(staging, placed, reports, options, progress)
+        # each object's own files are written as it is built; the scene's stage once all are
+        built = _build_objects(scene, meshes, reconstructor, options, progress, staging)
+        placed = [p for p, _ in built]
+        reports = [r for _, r in built]
+        _export_scene(staging, placed, reports, options)
         if options.previews:
             _previews(staging, placed, reports)
         files = sorted(str(p.relative_to(staging)) for p in staging.rglob("*") if p.is_file())
@@ -235,100 +239,40 @@ def _build_objects(
     reconstructor: Reconstructor,
     options: BuildOptions,
     progress: Progress,
-    pool: tuple[Executor, int] | None,
+    stage: Path,
 ) -> list[tuple[Placed, ObjectReport]]:
-    """Every object of ``scene`` built, in order, here and in ``pool`` (see
-    :func:`_object_pool`). What an object's build warns about is logged here,
-    as it comes back."""
+    """Every object of ``scene`` built and its files written under ``stage``, in
+    order, by this thread and
+    ``options.workers - 1`` more (:func:`scenekit.parallel.run_all`), all with
+    the one ``reconstructor``. What an object's build warns about is logged
+    here, as it comes back."""
     from .parallel import run_all
 
     items = [(obj, meshes[obj.id], scene.path(obj.mesh), options) for obj in scene.objects]
-    here: set[str] = set()
+    here = threading.get_ident()
+    reported: set[str] = set()
 
-    def local(item: tuple) -> tuple[Placed, ObjectReport]:
-        here.add(item[0].id)
-        return _build_object(*item[:3], reconstructor, item[3], progress)
+    def build(item: tuple) -> tuple[Placed, ObjectReport]:
+        # the caller's progress is called from the caller's thread only
+        stages = progress if threading.get_ident() == here else lambda _id, _stage: None
+        if stages is progress:
+            reported.add(item[0].id)
+        return _build_object(*item[:3], reconstructor, item[3], stages, stage)
 
     def done(_k: int, result: tuple[Placed, ObjectReport]) -> None:
         placed, report = result
-        if placed.id not in here:  # built by a worker: its stages reported as it comes back
-            for stage in ("reconstruct", "collision", "place"):
-                progress(placed.id, stage)
+        if placed.id not in reported:  # built by another thread: its stages reported now
+            for name in STAGES:
+                progress(placed.id, name)
         if report.status == "failed":
             log.warning("%s: reconstruction failed (%s): exported as one rigid body",
                         placed.id, report.error)  # fmt: skip
         for warning in report.warnings:
             log.warning("%s: %s", placed.id, warning)
 
+    threads = min(options.workers or os.cpu_count() or 1, len(items))
     with _one_thread():
-        return run_all(items, local, _build_remote, pool, done)
-
-
-@contextmanager
-def _object_pool(
-    count: int, reconstructor: Reconstructor | None, options: BuildOptions
-) -> Iterator[tuple[Executor, int] | None]:
-    """(a pool, its size) of the ``options.workers - 1`` processes that build
-    objects beside this one, started at once; None for a build all here.
-
-    Each worker gets ``reconstructor`` (pickled) or, when None, makes the one
-    that this process makes from ``options`` (once per worker:
-    :func:`~scenekit.reconstructors.get_reconstructor`).
-    """
-    from objectrec.workers import process_pool
-
-    size = min(options.workers or os.cpu_count() or 1, count) - 1
-    if size > 0 and reconstructor is not None and not _picklable(reconstructor):
-        log.warning(
-            "reconstructor %r cannot be sent to worker processes: objects built one by one",
-            reconstructor.name,
-        )
-        size = 0
-    if size <= 0:
-        yield None
-        return
-    made = reconstructor or (options.reconstructor, options.device,
-                             dict(options.reconstructor_options))  # fmt: skip
-    pool = process_pool(size, _start_worker, (made,))
-    try:
-        for _ in range(size):
-            pool.submit(_ready)  # each submit starts a worker (spawned on demand)
-        yield pool, size
-    except BaseException:  # bad input, a signal: the workers' work is not wanted
-        for process in list(getattr(pool, "_processes", {}).values()):
-            process.terminate()
-        pool.shutdown(wait=False, cancel_futures=True)
-        raise
-    pool.shutdown(cancel_futures=True)
-
-
-_WORKER: dict[str, Reconstructor] = {}
-"""A build worker's reconstructor (:func:`_start_worker`)."""
-
-
-def _start_worker(made: Reconstructor | tuple) -> None:
-    from objectrec.workers import share_cores
-
-    _WORKER["reconstructor"] = made if not isinstance(made, tuple) else get_reconstructor(*made)
-    share_cores(1)  # after the reconstructor, which may set torch's threads
-
-
-def _ready() -> None:
-    """A worker's first task: nothing, so that it starts before there is work."""
-
-
-def _build_remote(item: tuple) -> tuple[Placed, ObjectReport]:
-    return _build_object(*item[:3], _WORKER["reconstructor"], item[3], lambda _id, _stage: None)
-
-
-def _picklable(value: Any) -> bool:
-    import pickle
-
-    try:
-        pickle.dumps(value)
-    except Exception:  # any reason not to pickle: a lambda, a local class, an open handle
-        return False
-    return True
+        return run_all(items, build, threads, done)
 
 
 @contextmanager
@@ -361,7 +305,10 @@ def _build_object(
     reconstructor: Reconstructor,
     options: BuildOptions,
     progress: Progress,
+    stage: Path,
 ) -> tuple[Placed, ObjectReport]:
+    """One object reconstructed, given collision shapes, placed and its own
+    files written under ``stage`` (:func:`_export_object`)."""
     timings: dict[str, float] = {}
 
     progress(obj.id, "reconstruct")
@@ -385,6 +332,10 @@ def _build_object(
         id=obj.id, category=obj.category, pose=pose, source_mesh=str(source), parts=parts,
         joints=joints, timings=timings, **outcome,
     )  # fmt: skip
+
+    progress(obj.id, "export")
+    with _timed(timings, "export"):
+        _export_object(stage, placed, options)
     return placed, report
 
 
@@ -489,31 +440,30 @@ def _describe(placed: Placed) -> tuple[list[dict], list[dict]]:
     return parts, joints
 
 
-def _export(
-    stage: Path,
-    placed: list[Placed],
-    reports: list[ObjectReport],
-    options: BuildOptions,
-    progress: Progress,
-) -> None:
-    """Write every file into the staging folder."""
-    from assetio import write_mjcf, write_urdf, write_usd
+def _export_object(stage: Path, p: Placed, options: BuildOptions) -> None:
+    """``objects/<id>/``'s URDF, MJCF and world-frame parts written under ``stage``
+    (its USD asset comes with the scene's stage, :func:`_export_scene`)."""
+    from assetio import write_mjcf, write_urdf
 
-    for p, report in zip(placed, reports, strict=True):
-        progress(p.id, "export")
-        t = time.perf_counter()
-        folder = stage / "objects" / p.id
-        if "urdf" in options.formats:
-            write_urdf(p.object, folder / "urdf" / f"{p.id}.urdf")
-        if "mjcf" in options.formats:
-            write_mjcf(p, folder / "mjcf" / f"{p.id}.xml")
-        world = p.link_world_poses()
-        for link in p.object.links:
-            if link.mesh is not None:
-                path = folder / "parts" / f"{link.name}.obj"
-                path.parent.mkdir(parents=True, exist_ok=True)
-                link.mesh.copy().apply_transform(world[link.name]).export(path)
-        report.timings["export"] = time.perf_counter() - t
+    folder = stage / "objects" / p.id
+    if "urdf" in options.formats:
+        write_urdf(p.object, folder / "urdf" / f"{p.id}.urdf")
+    if "mjcf" in options.formats:
+        write_mjcf(p, folder / "mjcf" / f"{p.id}.xml")
+    world = p.link_world_poses()
+    for link in p.object.links:
+        if link.mesh is not None:
+            path = folder / "parts" / f"{link.name}.obj"
+            path.parent.mkdir(parents=True, exist_ok=True)
+            link.mesh.copy().apply_transform(world[link.name]).export(path)
+
+
+def _export_scene(
+    stage: Path, placed: list[Placed], reports: list[ObjectReport], options: BuildOptions
+) -> None:
+    """``scene.usda`` and every object's USD asset written under ``stage``."""
+    from assetio import write_usd
+
     if "usd" in options.formats:
         t = time.perf_counter()
         write_usd(placed, stage / "scene.usda")

@@ -5,7 +5,9 @@ from __future__ import annotations
 import json
 import logging
 import math
-from dataclasses import dataclass, replace
+import threading
+import time
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 import pytest
@@ -139,8 +141,7 @@ def test_cli_build_exit_codes(scene_path, tmp_path, monkeypatch, capsys):
     import scenekit.pipeline
 
     monkeypatch.setattr(scenekit.pipeline, "get_reconstructor", lambda *a: FailingReconstructor())
-    # --workers 1: a worker would make its own reconstructor, not the patched one
-    args = ["build", scene_path, "--no-collision-decomposition", "--workers", "1", "-o"]
+    args = ["build", scene_path, "--no-collision-decomposition", "-o"]
     assert main([*args, str(tmp_path / "a")]) == EXIT_PARTIAL
     assert "cab, lap" in capsys.readouterr().err
     assert main([*args, str(tmp_path / "b"), "--allow-partial"]) == EXIT_OK
@@ -307,7 +308,6 @@ def test_cli_build_shows_the_refinement_warning(scene_path, tmp_path, monkeypatc
         scenekit.pipeline, "get_reconstructor", lambda *a: RefinedLookupReconstructor()
     )
     args = ["build", scene_path, "--no-collision-decomposition", "-o", str(tmp_path / "out")]
-    args += ["--workers", "1"]  # a worker would make its own reconstructor, not the patched one
     with caplog.at_level(logging.WARNING):
         assert main(args) == EXIT_OK  # a warning, not a failure
     logged = [r.getMessage() for r in caplog.records if r.name == "scenekit.pipeline"]
@@ -348,25 +348,31 @@ STAGES = ("reconstruct", "collision", "place", "export")
 
 
 @dataclass
-class UnpicklableReconstructor:
-    """Holds a lambda: cannot be sent to a worker process."""
+class ThreadRecordingReconstructor:
+    """LookupReconstructor that notes the thread of each call, and holds a lambda
+    (which no worker process could be sent)."""
 
-    name: str = "unpicklable"
+    name: str = "threads"
     inner: object = lambda: LookupReconstructor()
+    threads: set = field(default_factory=set)
 
     def reconstruct(self, mesh, *, category=None):
+        self.threads.add(threading.get_ident())
+        time.sleep(0.2)  # long enough that the other thread takes the next object
         return self.inner().reconstruct(mesh, category=category)
 
 
-def test_a_reconstructor_that_cannot_be_sent_builds_here(scene_path, tmp_path, caplog):
-    with caplog.at_level(logging.WARNING, logger="scenekit.pipeline"):
-        report = build_scene(
-            scene_path, tmp_path / "out", reconstructor=UnpicklableReconstructor(),
-            options=replace(FAST, workers=2),
-        )  # fmt: skip
+def test_objects_are_built_on_several_threads_with_the_one_reconstructor(scene_path, tmp_path):
+    recorder = ThreadRecordingReconstructor()
+    report = build_scene(
+        scene_path, tmp_path / "out", reconstructor=recorder, options=replace(FAST, workers=2)
+    )
     assert [o.status for o in report.objects] == ["articulated", "articulated", "rigid"]
-    assert any("'unpicklable' cannot be sent to worker processes" in r.getMessage()
-               for r in caplog.records)  # fmt: skip
+    assert len(recorder.threads) == 2  # cab and lap at once: neither waited for the other
+    serial = ThreadRecordingReconstructor()
+    one = replace(FAST, workers=1)
+    build_scene(scene_path, tmp_path / "one", reconstructor=serial, options=one)
+    assert serial.threads == {threading.get_ident()}
 
 
 def test_a_failure_in_a_worker_is_reported_as_in_a_serial_build(scene_path, tmp_path, caplog):
