@@ -20,12 +20,31 @@ from concurrent.futures import ProcessPoolExecutor
 
 from assetio.processes import exit_with_parent
 
-__all__ = ["process_pool", "share_cores"]
+__all__ = ["blas_threads", "process_pool", "share_cores"]
+
+
+def blas_threads(count: int = 1):
+    """A block in which numpy's BLAS (OpenBLAS) runs on ``count`` threads
+    (``with blas_threads(): ...``; threadpoolctl).
+
+    Our matrices are small (32 x 8192 masks, N x 3 points): a second BLAS
+    thread gains nothing on them and, on a core another thread or process
+    keeps busy, costs a great deal. Measured on this project's 2-core machine
+    with one core busy: ``(32, 8192) @ (8192, 32)`` 0.26 s on OpenBLAS's two
+    threads, 0.0009 s on one; ``(300000, 3) @ (3, 3)`` 0.08 s against 0.003 s.
+    """
+    from threadpoolctl import threadpool_limits
+
+    return threadpool_limits(count, user_api="blas")
 
 
 def share_cores(threads: int) -> None:
-    """Limit this process's torch (and OpenMP) to ``threads`` threads."""
+    """Limit this process's torch (and OpenMP) to ``threads`` threads, and its
+    BLAS to one (:func:`blas_threads`), for good."""
+    from threadpoolctl import threadpool_limits
+
     os.environ["OMP_NUM_THREADS"] = str(threads)
+    threadpool_limits(1, user_api="blas")
     try:
         import torch
     except ImportError:

@@ -277,19 +277,22 @@ def _build_objects(
 
 @contextmanager
 def _one_thread() -> Iterator[None]:
-    """torch on one thread while objects are built here (see ``BuildOptions.workers``)."""
+    """torch and numpy's BLAS on one thread each while objects are built here
+    (see ``BuildOptions.workers`` and :func:`objectrec.workers.blas_threads`)."""
     import sys
 
+    from objectrec.workers import blas_threads
+
     torch = sys.modules.get("torch")  # not imported: nothing of ours runs on it
-    if torch is None:
-        yield
-        return
-    before = torch.get_num_threads()
-    torch.set_num_threads(1)
+    before = torch.get_num_threads() if torch is not None else None
+    if torch is not None:
+        torch.set_num_threads(1)
     try:
-        yield
+        with blas_threads(1):
+            yield
     finally:
-        torch.set_num_threads(before)
+        if torch is not None:
+            torch.set_num_threads(before)
 
 
 def _rigid(obj: SceneObject, mesh: trimesh.Trimesh) -> ArticulatedObject:

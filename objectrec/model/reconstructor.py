@@ -38,6 +38,7 @@ from objectrec.proposals import propose
 from objectrec.protocol import CLEANING_KEY
 from objectrec.refine import REFINE_STEPS, RefineConfig, refine, refine_steps
 from objectrec.registry import UnknownOption
+from objectrec.workers import blas_threads
 
 from .assemble import assemble, label_faces
 from .checkpoint import DEFAULT_CHECKPOINT, load_checkpoint
@@ -104,6 +105,10 @@ class MonoArtReconstructor:
     def reconstruct(
         self, mesh: trimesh.Trimesh, *, category: str | None = None
     ) -> ArticulatedObject:
+        with blas_threads(1):  # small matrices: see objectrec.workers.blas_threads
+            return self._reconstruct(mesh, category)
+
+    def _reconstruct(self, mesh: trimesh.Trimesh, category: str | None) -> ArticulatedObject:
         check_mesh(mesh)
         cfg, net = self.config, self.model.cfg
         view, cleaning = network_view(mesh, cfg.reobserve, cfg.seed)
