@@ -226,6 +226,26 @@ class _Samples:
         return self.links[self.tree.query(points, k=1)[1]]
 
 
+def _a_face_of_each_vertex(mesh: trimesh.Trimesh) -> np.ndarray:
+    """(V,) the last face each vertex is a corner of, -1 for none: trimesh's
+    ``vertex_faces[:, 0]``, without building all of ``vertex_faces`` (0.07 s
+    at 300k faces against 0.003 s), where no face repeats a vertex (trimesh
+    then takes another path, kept)."""
+    faces = np.asarray(mesh.faces)
+    if (
+        len(faces)
+        and (
+            (faces[:, 0] == faces[:, 1])
+            | (faces[:, 1] == faces[:, 2])
+            | (faces[:, 0] == faces[:, 2])
+        ).any()
+    ):
+        return mesh.vertex_faces[:, 0]
+    out = np.full(len(mesh.vertices), -1, dtype=np.int64)
+    np.maximum.at(out, faces.ravel(), np.repeat(np.arange(len(faces)), 3))
+    return out
+
+
 def _sample_parts(meshes: list[trimesh.Trimesh], links: list[int], spacing: float, rng) -> _Samples:
     areas = np.array([max(m.area, 0.0) for m in meshes])
     counts = np.ceil(areas / spacing**2).astype(np.int64)
@@ -236,7 +256,7 @@ def _sample_parts(meshes: list[trimesh.Trimesh], links: list[int], spacing: floa
     for mesh, link, count in zip(meshes, links, counts, strict=True):
         # vertices too, so that triangles far smaller than a cell are not missed
         p, fi = trimesh.sample.sample_surface(mesh, int(count), seed=rng)
-        vf = mesh.vertex_faces[:, 0]
+        vf = _a_face_of_each_vertex(mesh)
         keep = vf >= 0
         p = np.concatenate([p, mesh.vertices[keep]])
         fi = np.concatenate([fi, vf[keep]])
