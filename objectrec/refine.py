@@ -339,6 +339,18 @@ def _free(depths: np.ndarray, tolerance: float) -> int:
     return int(bad[0]) if len(bad) else len(depths)
 
 
+def _rooted(obj: ArticulatedObject) -> set[str]:
+    """The links fixed to the root (through fixed joints only): the ones that never move."""
+    rooted, grew = {obj.root.name}, True
+    while grew:
+        grew = False
+        for j in obj.joints:
+            if j.type is JointType.FIXED and j.parent in rooted and j.child not in rooted:
+                rooted.add(j.child)
+                grew = True
+    return rooted
+
+
 def _move_pivot(obj: ArticulatedObject, joint: Joint, delta: np.ndarray) -> ArticulatedObject:
     """``obj`` with ``joint``'s frame moved by ``delta`` (object frame) and the
     child's mesh and its joints moved back, so that nothing moves at rest."""
@@ -447,6 +459,11 @@ def _refine_joint(obj, name, rest, occupancy, size, tol, cfg):
             if np.linalg.norm(normal) > 0.5 * part.area:  # a front that faces one way
                 groups.append(_unit(normal)[None])
         axis, report.snap_degrees = snap_axis(axis, groups, cfg.snap_degrees)
+    # the axis is a plausible one: on one of the object's dominant directions (snapped)
+    # or within the snap angle of the object's own frame (a reconstruction is levelled)
+    confirmed = float(np.abs(axis).max()) >= math.cos(math.radians(cfg.snap_degrees)) or (
+        cfg.snap and any(float(np.abs(np.asarray(g) @ axis).max()) > 1.0 - 1e-9 for g in groups)
+    )
 
     pivots = [pivot]
     limits = joint.limits
@@ -465,9 +482,20 @@ def _refine_joint(obj, name, rest, occupancy, size, tol, cfg):
 
     chosen_axis, chosen_pivot, chosen_limits = axis, pivots[0], limits
     if cfg.sweep and occupancy is not None and joint.type.limited and limits is not None:
+        swivel = None
+        if two_sided and joint.type.angular and confirmed:
+            # a swivel about an axis the geometry confirms turns through its own
+            # place at rest and meets a moving parent at their joint (a lamp's head
+            # and its arm): it is swept against the rest of the object, less both
+            rooted = _rooted(obj)
+            others = [
+                rest[n] for n in rest
+                if n not in moving and (n != joint.parent or n in rooted)
+            ]  # fmt: skip
+            swivel = Occupancy(_join(others)) if others else None
         chosen_axis, chosen_pivot, chosen_limits = _sweep_joint(
-            occupancy, part, base, points, dense, joint.type, axis, pivots, limits, size, tol,
-            cfg, report,
+            swivel or occupancy, part, base, points, dense, joint.type, axis, pivots, limits,
+            size, tol, cfg, report,
         )  # fmt: skip
         if not report.passes:  # reported, not silently fixed: the prediction stays
             report.limits = joint.limits
