@@ -50,10 +50,13 @@ untouched) and, per movable joint, in this order, each step a function that
 
 The part is swept against the whole object at rest, its own place included
 (a point that leaves the part's surface and lands inside its own volume
-counts): a part given a few of the base's faces (a lever with the slot's
-walls) is caught turning them through the base. The price: a thick part
-that swivels about an axis through its own body (more than twice
-:attr:`RefineConfig.tolerance` thick) reads as entering its own place.
+counts): a part given a few of the base's faces (a lever with its slot's
+walls) is caught turning them through the base. A two-sided revolute range
+about a plausible axis (snapped onto a dominant direction, or within
+:attr:`RefineConfig.snap_degrees` of the object's own frame) is swept
+against the rest of the object only: a swivel (a lamp's head, a spout, a
+lid's hinge edge) turns through its own place at rest, which the whole
+would read as penetration.
 
 Signed distance was chosen over an occupancy grid of the fused observation
 because it works on whatever mesh the result carries (the user's own faces,
@@ -339,18 +342,6 @@ def _free(depths: np.ndarray, tolerance: float) -> int:
     return int(bad[0]) if len(bad) else len(depths)
 
 
-def _rooted(obj: ArticulatedObject) -> set[str]:
-    """The links fixed to the root (through fixed joints only): the ones that never move."""
-    rooted, grew = {obj.root.name}, True
-    while grew:
-        grew = False
-        for j in obj.joints:
-            if j.type is JointType.FIXED and j.parent in rooted and j.child not in rooted:
-                rooted.add(j.child)
-                grew = True
-    return rooted
-
-
 def _move_pivot(obj: ArticulatedObject, joint: Joint, delta: np.ndarray) -> ArticulatedObject:
     """``obj`` with ``joint``'s frame moved by ``delta`` (object frame) and the
     child's mesh and its joints moved back, so that nothing moves at rest."""
@@ -483,16 +474,11 @@ def _refine_joint(obj, name, rest, occupancy, size, tol, cfg):
     chosen_axis, chosen_pivot, chosen_limits = axis, pivots[0], limits
     if cfg.sweep and occupancy is not None and joint.type.limited and limits is not None:
         swivel = None
-        if two_sided and joint.type.angular and confirmed:
-            # a swivel about an axis the geometry confirms turns through its own
-            # place at rest and meets a moving parent at their joint (a lamp's head
-            # and its arm): it is swept against the rest of the object, less both
-            rooted = _rooted(obj)
-            others = [
-                rest[n] for n in rest
-                if n not in moving and (n != joint.parent or n in rooted)
-            ]  # fmt: skip
-            swivel = Occupancy(_join(others)) if others else None
+        if two_sided and joint.type.angular and confirmed and base is not None:
+            # a swivel about a plausible axis turns through its own place at rest
+            # (a lamp's head, a spout, a lid's hinge edge): swept against the rest
+            # of the object only
+            swivel = Occupancy(base)
         chosen_axis, chosen_pivot, chosen_limits = _sweep_joint(
             swivel or occupancy, part, base, points, dense, joint.type, axis, pivots, limits,
             size, tol, cfg, report,

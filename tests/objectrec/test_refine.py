@@ -465,3 +465,46 @@ def test_wheel_on_its_axle_is_left_so():
     assert _degrees(axis, np.array([1.0, 0.0, 0.0])) < 1e-6
     assert _report(refined)["verdict"] == "ok"
     assert max(_report(refined)["penetration"].values()) <= 0.01
+
+
+def test_thick_part_swivelling_about_an_upright_axis_through_its_body_keeps_its_range():
+    """A 4 cm thick block on the carcass's top, turning about +Z through its middle: its
+    surface passes through its own place at rest, which is no penetration."""
+    block = _slab([-0.1, -0.02, HEIGHT], [0.1, 0.02, HEIGHT + 0.05])
+    obj = _jointed(block, JointType.REVOLUTE, UP, [0.0, 0.0, HEIGHT], (-0.6, 0.6))
+    refined = refine(obj)
+    assert _report(refined)["verdict"] == "ok"
+    assert refined.joint("j").limits == pytest.approx((-0.6, 0.6))
+
+
+def _lamp() -> ArticulatedObject:
+    """A desk lamp: a foot, an arm on a swivel about +X at the foot, and a head on a swivel
+    about +X at the arm's tip, the arm's last 10 cm inside the head: each turns through its
+    own place at rest."""
+    foot = _slab([-0.2, -0.2, 0.0], [0.2, 0.2, 0.05])
+    arm = _slab([-0.04, -0.04, 0.05], [0.04, 0.04, 0.6])
+    head = _slab([-0.08, -0.08, 0.5], [0.08, 0.08, 0.66])
+    at_foot, at_tip = np.array([0.0, 0.0, 0.05]), np.array([0.0, 0.0, 0.58])
+    x = np.array([1.0, 0.0, 0.0])
+    links = (
+        Link("foot", foot),
+        Link("arm", arm.copy().apply_translation(-at_foot)),
+        Link("head", head.copy().apply_translation(-at_tip)),
+    )
+    joints = (
+        Joint("arm_j", JointType.REVOLUTE, "foot", "arm",
+              origin=trimesh.transformations.translation_matrix(at_foot), axis=x,
+              limits=(-0.5, 0.5)),
+        Joint("head_j", JointType.REVOLUTE, "arm", "head",
+              origin=trimesh.transformations.translation_matrix(at_tip - at_foot), axis=x,
+              limits=(-0.5, 0.5)),
+    )  # fmt: skip
+    return ArticulatedObject("lamp", links=links, joints=joints)
+
+
+def test_lamp_arm_and_head_swivelling_through_their_own_bodies_keep_their_ranges():
+    obj = _lamp()
+    refined = refine(obj)
+    for name in ("arm_j", "head_j"):
+        assert _report(refined, name)["verdict"] == "ok", name
+        assert refined.joint(name).limits == pytest.approx((-0.5, 0.5)), name
