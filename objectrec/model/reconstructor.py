@@ -105,6 +105,12 @@ class MonoArtReconstructor:
     def reconstruct(
         self, mesh: trimesh.Trimesh, *, category: str | None = None
     ) -> ArticulatedObject:
+        # torch's thread count is OpenMP's, which each thread keeps for itself: a
+        # thread that never set it runs part of its first forward on OpenMP's
+        # default and its later ones differ in the last bits from the same call
+        # made here (a kitchen's limits, built on two threads). Set here, every
+        # call runs as on the thread that set the count.
+        torch.set_num_threads(torch.get_num_threads())
         with blas_threads(1):  # small matrices: see objectrec.workers.blas_threads
             return self._reconstruct(mesh, category)
 

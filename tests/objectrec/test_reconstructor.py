@@ -132,6 +132,39 @@ def test_deterministic(random_net, cabinet):
     )
 
 
+@pytest.mark.skipif(
+    not (DEFAULT_CHECKPOINT / "model.safetensors").exists(), reason="no shipped checkpoint"
+)
+def test_a_call_from_another_thread_gives_the_same_joints():
+    """A build reconstructs on several threads (scenekit.parallel). OpenMP keeps
+    torch's thread count per thread: unset there, a thread's second object came
+    out a float32 step off in its limits (the kitchen's fridge after its cabinet)."""
+    import threading
+    from pathlib import Path
+
+    meshes = Path(__file__).parents[2] / "examples" / "kitchen" / "meshes"
+    cabinet, fridge = (
+        trimesh.load(meshes / f"{n}.ply", process=False) for n in ("cabinet", "fridge")
+    )
+    r = MonoArtReconstructor()
+    before = torch.get_num_threads()
+    torch.set_num_threads(1)
+    try:
+        here = [(j.axis.tolist(), j.limits) for j in r.reconstruct(fridge).joints]
+        there = []
+
+        def work():
+            r.reconstruct(cabinet)
+            there.extend((j.axis.tolist(), j.limits) for j in r.reconstruct(fridge).joints)
+
+        thread = threading.Thread(target=work)
+        thread.start()
+        thread.join()
+    finally:
+        torch.set_num_threads(before)
+    assert there == here
+
+
 def test_a_network_trained_on_crease_samples_is_fed_them(cabinet, tmp_path):
     """It samples with the checkpoint's crease share (here on the input itself,
     not re-observed); the output is still a partition."""
