@@ -38,8 +38,8 @@ untouched) and, per movable joint, in this order, each step a function that
    its box is). A continuous joint (a wheel, a knob) is spun through the
    sixths of a turn (:data:`SPIN_STATES`): one whose part enters the object
    is turned onto the first dominant direction (the base's frame, then the
-   part's principal axes, nearest first) it spins about freely, a wheel's
-   axle, and is reported failing if there is none.
+   part's principal axes, nearest first) that it is round about and spins
+   about freely, a wheel's axle, and is reported failing if there is none.
 4. the report: per joint, the snap applied, the pivot's move, penetration at
    25 / 50 / 100 % of the final range (a continuous joint's: of its turn) and
    a verdict (``ok``, ``cut``: the range was shortened, ``fails``: it still
@@ -601,8 +601,9 @@ def _spin_axis(occupancy, own, points, axis, groups, pivot, tol, cfg, report):
     """The axis a continuous joint (a wheel, a knob) spins about: ``axis`` when a
     full turn about it keeps the part out of the object, else the first
     candidate (``groups`` in order, :func:`_dominant_directions`; in a group the
-    nearest ``axis`` first) that does (a wheel turns about its own axle, where
-    its surface stays on its place at rest), else ``axis``, reported as failing.
+    nearest ``axis`` first) that the part is round about (a turn keeps all but
+    ``cfg.share`` of its points on its own surface at rest: a wheel's axle) and
+    that keeps it out, else ``axis``, reported as failing.
     Its penetration is the deepest over the first 25 / 50 / 100 % of the turn."""
     fractions = np.arange(1, SPIN_STATES) / SPIN_STATES
     size = tol / cfg.tolerance
@@ -624,6 +625,17 @@ def _spin_axis(occupancy, own, points, axis, groups, pivot, tol, cfg, report):
             for key, share in (("25", 0.25), ("50", 0.5), ("100", 1.0))
         }
 
+    def round_about(direction):
+        # turned about its axle, a wheel stays on its own surface (a k-d tree query, no rays)
+        for f in fractions:
+            away, _ = own.query(
+                _rotate(points, pivot, direction, 2.0 * math.pi * f), k=1,
+                distance_upper_bound=tol * (1 + 1e-9),
+            )  # fmt: skip
+            if float(np.mean(~np.isfinite(away))) > cfg.share:
+                return False
+        return True
+
     first = spin(axis)
     report.penetration = penetration(first)
     if float(first.max()) <= tol:
@@ -640,6 +652,8 @@ def _spin_axis(occupancy, own, points, axis, groups, pivot, tol, cfg, report):
         if max(abs(float(c @ t)) for t in tried) > math.cos(math.radians(2.0)):
             continue  # the axis itself, or a direction already spun
         tried.append(c)
+        if not round_about(c):
+            continue
         spun = spin(c)
         if float(spun.max()) <= tol:
             report.snap_degrees += math.degrees(math.acos(min(1.0, float(c @ axis))))
