@@ -30,20 +30,28 @@ CREASE_NEIGHBOURS = 16
 """k of the normal spread: each pool point's k nearest pool points, itself included."""
 
 
-def crease_score(points: np.ndarray, normals: np.ndarray, k: int = CREASE_NEIGHBOURS) -> np.ndarray:
-    """(N,) 1 - |mean unit normal| over each point's k nearest points, in [0, 1]."""
+def crease_score(
+    points: np.ndarray, normals: np.ndarray, k: int = CREASE_NEIGHBOURS, workers: int = 1
+) -> np.ndarray:
+    """(N,) 1 - |mean unit normal| over each point's k nearest points, in [0, 1]
+    (the neighbours found on ``workers`` threads: the same for any count)."""
     k = min(k, len(points))
-    idx = cKDTree(points).query(points, k=k)[1].reshape(len(points), k)
+    idx = cKDTree(points).query(points, k=k, workers=workers)[1].reshape(len(points), k)
     return 1.0 - np.linalg.norm(normals[idx].mean(axis=1), axis=1)
 
 
 def sample_surface(
-    mesh: trimesh.Trimesh, count: int, rng: np.random.Generator, crease_share: float = 0.0
+    mesh: trimesh.Trimesh,
+    count: int,
+    rng: np.random.Generator,
+    crease_share: float = 0.0,
+    workers: int = 1,
 ) -> tuple[np.ndarray, np.ndarray]:
     """(points (count, 3), face index (count,)) on ``mesh``.
 
     ``crease_share`` 0 is plain area sampling (``trimesh.sample.sample_surface``);
-    above 0, that share of the points is drawn at creases (see the module doc).
+    above 0, that share of the points is drawn at creases (see the module doc);
+    ``workers``: threads of the crease score's neighbour search.
     """
     if not 0.0 <= crease_share < 1.0:
         raise ValueError(f"crease_share: must be in [0, 1), got {crease_share}")
@@ -51,7 +59,7 @@ def sample_surface(
         return trimesh.sample.sample_surface(mesh, count, seed=rng)
     pool = max(CREASE_POOL, 2 * count)
     points, faces = trimesh.sample.sample_surface(mesh, pool, seed=rng)
-    score = crease_score(points, mesh.face_normals[faces])
+    score = crease_score(points, mesh.face_normals[faces], workers=workers)
     weight = score**2 + 1e-12  # every pool point can be drawn, so the pick never runs short
     n_crease = round(count * crease_share)
     crease = rng.choice(pool, size=n_crease, replace=False, p=weight / weight.sum())

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import torch
 import trimesh
 from scipy.spatial import cKDTree
 
@@ -21,9 +22,10 @@ __all__ = ["assemble", "label_faces"]
 
 
 def label_faces(mesh: trimesh.Trimesh, points: np.ndarray, labels: np.ndarray) -> np.ndarray:
-    """Each face takes the label of the sample point nearest its centroid."""
+    """Each face takes the label of the sample point nearest its centroid
+    (searched on torch's threads: the same labels for any count)."""
     centroids = np.asarray(mesh.vertices, dtype=np.float64)[np.asarray(mesh.faces)].mean(axis=1)
-    _, nearest = cKDTree(points).query(centroids, k=1)
+    _, nearest = cKDTree(points).query(centroids, k=1, workers=torch.get_num_threads())
     return labels[nearest]
 
 

@@ -148,7 +148,8 @@ class LocalGeometry(nn.Module):
 
             x = points.detach().double().numpy()
             k = min(k, x.shape[1] - 1)
-            idx = [cKDTree(b).query(b, k + 1)[1][:, 1:] for b in x]
+            workers = torch.get_num_threads()  # the same neighbours for any count
+            idx = [cKDTree(b).query(b, k + 1, workers=workers)[1][:, 1:] for b in x]
             return torch.from_numpy(np.stack(idx)).long()
         with torch.no_grad():
             p = points.float()

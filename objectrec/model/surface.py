@@ -5,6 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+import torch
 import trimesh
 
 from assetio import meshio
@@ -68,7 +69,9 @@ def canonical_frame(mesh: trimesh.Trimesh) -> Frame:
 
 def sample_surface(mesh: trimesh.Trimesh, count: int, seed: int, crease_share: float = 0.0):
     """(points (M, 3), unit normals (M, 3), face index (M,)): by area, with
-    ``crease_share`` of them drawn at creases (:func:`objectrec.sampling.sample_surface`)."""
-    points, face = sampling.sample_surface(mesh, count, np.random.default_rng(seed), crease_share)
+    ``crease_share`` of them drawn at creases (:func:`objectrec.sampling.sample_surface`,
+    its neighbour search on torch's threads: the same points for any count)."""
+    rng = np.random.default_rng(seed)
+    points, face = sampling.sample_surface(mesh, count, rng, crease_share, torch.get_num_threads())
     normals = np.asarray(mesh.face_normals, dtype=np.float64)[face]
     return np.asarray(points, dtype=np.float64), normals, face

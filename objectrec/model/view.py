@@ -74,7 +74,7 @@ def clean(mesh: trimesh.Trimesh, cells: int = 96) -> tuple[trimesh.Trimesh, Clea
         view.update_faces(keep)
         view.remove_unreferenced_vertices()
     pairs, non_manifold = _edge_pairs(np.asarray(view.faces), len(view.vertices))
-    view, pieces, faces = _drop_floaters(view, pairs, cells)
+    view, pieces, faces = _drop_floaters(view, pairs, area[keep], cells)
     return view, Cleaning(duplicates, zero, pieces, faces, non_manifold)
 
 
@@ -104,17 +104,19 @@ def _components(pairs: np.ndarray, count: int) -> np.ndarray:
 
 
 def _drop_floaters(
-    view: trimesh.Trimesh, pairs: np.ndarray, cells: int
+    view: trimesh.Trimesh, pairs: np.ndarray, face_area: np.ndarray, cells: int
 ) -> tuple[trimesh.Trimesh, int, int]:
+    """``view`` without its floaters; ``face_area`` (F,): its faces' areas
+    (given: trimesh's ``area_faces`` hashes the mesh first, 0.03 s at 300k)."""
     labels = _components(pairs, len(view.faces))
     count = int(labels.max()) + 1 if len(labels) else 0
     if count < 2:
         return view, 0, 0
-    area = np.bincount(labels, weights=view.area_faces, minlength=count)
+    area = np.bincount(labels, weights=face_area, minlength=count)
     share = area / area.sum()
     if share.max() < MAIN_SHARE:
         return view, 0, 0
-    corners = view.vertices[view.faces]  # (F, 3, 3)
+    corners = np.asarray(view.vertices)[np.asarray(view.faces)]  # (F, 3, 3)
     lo = np.full((count, 3), np.inf)
     hi = np.full((count, 3), -np.inf)
     np.minimum.at(lo, labels, corners.min(axis=1))
