@@ -41,10 +41,8 @@ def blas_threads(count: int = 1):
 def share_cores(threads: int) -> None:
     """Limit this process's torch (and OpenMP) to ``threads`` threads, and its
     BLAS to one (:func:`blas_threads`), for good."""
-    from threadpoolctl import threadpool_limits
-
     os.environ["OMP_NUM_THREADS"] = str(threads)
-    threadpool_limits(1, user_api="blas")
+    blas_threads(1)  # a limit not used as a block stays
     try:
         import torch
     except ImportError:

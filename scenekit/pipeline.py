@@ -81,6 +81,10 @@ STAGES = ("reconstruct", "collision", "place", "export")
 """An object's stages, in order, as :data:`Progress` names them."""
 
 
+def _silent(_object_id: str, _stage: str) -> None:
+    """A :data:`Progress` that reports nothing."""
+
+
 @dataclass(frozen=True)
 class BuildOptions:
     """Choices for :func:`build_scene`.
@@ -189,7 +193,7 @@ def build_scene(
     """
     start = time.perf_counter()
     options = options or BuildOptions()
-    progress = progress or (lambda _id, _stage: None)
+    progress = progress or _silent
     if not isinstance(scene, Scene):
         scene = load_scene(scene)
     out = Path(out)
@@ -249,15 +253,15 @@ def _build_objects(
     from .parallel import run_all
 
     items = [(obj, meshes[obj.id], scene.path(obj.mesh), options) for obj in scene.objects]
-    here = threading.get_ident()
-    reported: set[str] = set()
+    caller = threading.get_ident()
+    reported: set[str] = set()  # built on the caller's thread: its stages reported as they came
 
     def build(item: tuple) -> tuple[Placed, ObjectReport]:
         # the caller's progress is called from the caller's thread only
-        stages = progress if threading.get_ident() == here else lambda _id, _stage: None
-        if stages is progress:
-            reported.add(item[0].id)
-        return _build_object(*item[:3], reconstructor, item[3], stages, stage)
+        if threading.get_ident() != caller:
+            return _build_object(*item[:3], reconstructor, item[3], _silent, stage)
+        reported.add(item[0].id)
+        return _build_object(*item[:3], reconstructor, item[3], progress, stage)
 
     def done(_k: int, result: tuple[Placed, ObjectReport]) -> None:
         placed, report = result

@@ -349,17 +349,15 @@ STAGES = ("reconstruct", "collision", "place", "export")
 
 @dataclass
 class ThreadRecordingReconstructor:
-    """LookupReconstructor that notes the thread of each call, and holds a lambda
-    (which no worker process could be sent)."""
+    """LookupReconstructor that notes the thread of each call."""
 
     name: str = "threads"
-    inner: object = lambda: LookupReconstructor()
     threads: set = field(default_factory=set)
 
     def reconstruct(self, mesh, *, category=None):
         self.threads.add(threading.get_ident())
         time.sleep(0.2)  # long enough that the other thread takes the next object
-        return self.inner().reconstruct(mesh, category=category)
+        return LookupReconstructor().reconstruct(mesh, category=category)
 
 
 def test_objects_are_built_on_several_threads_with_the_one_reconstructor(scene_path, tmp_path):
